@@ -1,0 +1,205 @@
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from cpg_drake.cpg_unit import CpgParams, CpgUnit
+from cpg_drake.fourier import FourierSeries
+from cpg_drake.gaits import GetGait
+from cpg_drake.network import AppendixBPreset, ConstructNetwork
+
+TROT = ConstructNetwork("trot", 1.0)
+WALK = ConstructNetwork("walk", 1.0)
+
+
+def _KneeParams(**kwargs):
+    a, b = AppendixBPreset().KneeCoefficients()
+    return CpgParams(network=TROT, a=a, b=b, period=1.0, **kwargs)
+
+
+def _Pattern(params, t):
+    return np.array([FourierSeries(params.a[i], params.b[i], params.period)
+                     .Evaluate(t, params.phase_offsets[i] * params.period)
+                     for i in range(4)])
+
+
+def test_ports():
+    unit = CpgUnit(_KneeParams(), "knee")
+    assert unit.get_name() == "knee"
+    assert unit.num_input_ports() == 1
+    assert unit.get_reflex_input_port().get_name() == "reflex"
+    assert unit.get_reflex_input_port().size() == 4
+    names = [unit.get_output_port(i).get_name()
+             for i in range(unit.num_output_ports())]
+    assert names == ["position", "velocity", "neurons"]
+    assert unit.get_position_output_port().size() == 4
+    assert unit.get_velocity_output_port().size() == 4
+    assert unit.get_neurons_output_port().size() == 8
+    context = unit.CreateDefaultContext()
+    assert context.num_continuous_states() == 8 + 2 * 4 * 6
+
+
+def test_derivatives_and_outputs_match_closed_form():
+    params = _KneeParams(regulation_gain=1.5)
+    unit = CpgUnit(params)
+    context = unit.CreateDefaultContext()
+    rng = np.random.default_rng(2)
+    z = context.get_continuous_state_vector().CopyToVector()
+    z[:8] += 0.3 * rng.normal(size=8)        # off the cycle
+    context.SetContinuousState(z)
+    r = np.array([0.4, -0.2, 0.0, 1.0])
+    unit.get_reflex_input_port().FixValue(context, r)
+    derivatives = unit.AllocateTimeDerivatives()
+    unit.CalcTimeDerivatives(context, derivatives)
+    derivs = derivatives.CopyToVector()
+
+    x = z[:8]
+    c = z[8:32].reshape(4, 6)
+    s = z[32:56].reshape(4, 6)
+    net = params.network
+    R = np.zeros(8)
+    R[:4] = params.regulation_gain * (c[:, 0] - x[:4])
+    a1 = params.a[:, 1]                      # |a1| = 0.098 > floor: Eq. 4
+    xdot = net.tau * (-x + net.alpha * np.tanh(net.W @ x) + R)
+    xdot[:4] += r / a1
+    w = 2 * np.pi * np.arange(1, 7)
+    np.testing.assert_allclose(derivs[:8], xdot, rtol=1e-12)
+    np.testing.assert_allclose(derivs[8:32], (-w * s).ravel(), rtol=1e-12)
+    np.testing.assert_allclose(derivs[32:], (w * c).ravel(), rtol=1e-12)
+
+    # Eq. 4: θ_i = a_1 x_i + a_0 + b_1 sin φ_1i + Σ_{n≥2} (...)
+    a, b = params.a, params.b
+    theta = a1 * x[:4] + a[:, 0] + b[:, 1] * s[:, 0] + np.sum(
+        a[:, 2:] * c[:, 1:] + b[:, 2:] * s[:, 1:], axis=1)
+    np.testing.assert_allclose(
+        unit.get_position_output_port().Eval(context), theta, rtol=1e-12)
+    np.testing.assert_allclose(
+        unit.get_neurons_output_port().Eval(context), x)
+
+    # Reflex scaling: r moves the commanded angle at r rad/s.
+    v_r = unit.get_velocity_output_port().Eval(context)
+    unit.get_reflex_input_port().FixValue(context, np.zeros(4))
+    v_0 = unit.get_velocity_output_port().Eval(context)
+    np.testing.assert_allclose(v_r - v_0, r, atol=1e-12)
+
+
+def _Simulate(unit, duration, context_fn=None, dt=1e-3):
+    builder = DiagramBuilder()
+    builder.AddSystem(unit)
+    zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
+    builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
+    log = LogVectorOutput(unit.get_position_output_port(), builder, dt)
+    vlog = LogVectorOutput(unit.get_velocity_output_port(), builder, dt)
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    return diagram, sim, log, vlog
+
+
+def test_tracks_the_pattern_with_the_gait_phases():
+    params = _KneeParams()
+    unit = CpgUnit(params)
+    diagram, sim, log, vlog = _Simulate(unit, 3.0)
+    sim.AdvanceTo(3.0)
+    data = log.FindLog(sim.get_context())
+    t, theta = data.sample_times(), data.data()
+    assert np.sqrt(np.mean((theta - _Pattern(params, t)) ** 2)) < 2e-3
+    v = vlog.FindLog(sim.get_context()).data()
+    fd = np.gradient(theta, t, axis=1)
+    assert np.max(np.abs(v - fd)[:, 2:-2]) < 1e-3
+
+
+def test_constant_pattern_outputs_a0_and_answers_reflexes():
+    a = np.zeros((4, 7))
+    a[:, 0] = [0.1, -0.1, 0.2, 0.0]
+    params = CpgParams(network=TROT, a=a, b=np.zeros((4, 7)), period=1.0)
+    unit = CpgUnit(params)
+    context = unit.CreateDefaultContext()
+    unit.get_reflex_input_port().FixValue(context, np.zeros(4))
+    np.testing.assert_allclose(unit.get_position_output_port().Eval(context),
+                               a[:, 0], atol=1e-12)
+    v_0 = unit.get_velocity_output_port().Eval(context)
+    r = np.array([0.5, 0.0, -0.5, 0.0])
+    unit.get_reflex_input_port().FixValue(context, r)
+    np.testing.assert_allclose(
+        unit.get_velocity_output_port().Eval(context) - v_0, r, atol=1e-12)
+    # Unconnected reflex input counts as zero.
+    context2 = unit.CreateDefaultContext()
+    np.testing.assert_allclose(
+        unit.get_velocity_output_port().Eval(context2), v_0, atol=1e-12)
+
+
+def test_non_finite_reflex_is_rejected():
+    unit = CpgUnit(_KneeParams(), "hip_pitch")
+    context = unit.CreateDefaultContext()
+    unit.get_reflex_input_port().FixValue(context, [0.0, np.nan, 0.0, 0.0])
+    with pytest.raises(RuntimeError, match="hip_pitch.*non-finite reflex"):
+        unit.CalcTimeDerivatives(context, unit.AllocateTimeDerivatives())
+
+
+def test_run_time_coefficient_change_is_continuous():
+    params = _KneeParams()
+    unit = CpgUnit(params)
+    diagram, sim, log, _ = _Simulate(unit, 4.0)
+    sim.AdvanceTo(1.3)
+    unit_context = unit.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    a2, b2 = params.a * 1.3, params.b.copy()
+    a2[:, 0] = params.a[:, 0] - 0.2
+    unit.SetFourierCoefficients(unit_context, a2, b2, transition_s=0.5)
+    sim.AdvanceTo(4.0)
+    data = log.FindLog(sim.get_context())
+    t, theta = data.sample_times(), data.data()
+    steps = np.abs(np.diff(theta, axis=1)).max()
+    normal = np.abs(np.diff(theta[:, t < 1.3], axis=1)).max()
+    assert steps < 1.5 * normal          # no jump at the change
+    new = CpgParams(network=TROT, a=a2, b=b2, period=1.0)
+    late = t > 2.5
+    err = theta[:, late] - _Pattern(new, t[late])
+    assert np.sqrt(np.mean(err ** 2)) < 3e-3
+
+
+def test_run_time_gait_change_trot_to_walk():
+    params = _KneeParams()
+    unit = CpgUnit(params)
+    diagram, sim, log, _ = _Simulate(unit, 6.0)
+    sim.AdvanceTo(2.0)
+    unit_context = unit.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    unit.SetGait(unit_context, GetGait("walk"), network=WALK,
+                 transition_s=1.0)
+    sim.AdvanceTo(6.0)
+    data = log.FindLog(sim.get_context())
+    t, theta = data.sample_times(), data.data()
+    normal = np.abs(np.diff(theta[:, t < 2.0], axis=1)).max()
+    assert np.abs(np.diff(theta, axis=1)).max() < 1.5 * normal
+    walk = CpgParams(network=WALK, a=params.a, b=params.b, period=1.0)
+    late = t > 4.0
+    err = theta[:, late] - _Pattern(walk, t[late])
+    assert np.sqrt(np.mean(err ** 2)) < 3e-3
+
+
+def test_period_change():
+    params = _KneeParams()
+    unit = CpgUnit(params)
+    diagram, sim, log, _ = _Simulate(unit, 5.0)
+    sim.AdvanceTo(1.0)
+    unit.SetPeriod(unit.GetMyMutableContextFromRoot(
+        sim.get_mutable_context()), 0.7)
+    sim.AdvanceTo(5.0)
+    data = log.FindLog(sim.get_context())
+    t, theta = data.sample_times(), data.data()
+    late = t > 3.0
+    spectrum = np.abs(np.fft.rfft(theta[0, late] - theta[0, late].mean()))
+    freqs = np.fft.rfftfreq(late.sum(), t[1] - t[0])
+    assert freqs[np.argmax(spectrum)] == pytest.approx(1 / 0.7, rel=0.1)
+
+
+def test_bad_params():
+    with pytest.raises(ValueError, match="shape"):
+        CpgParams(network=TROT, a=np.zeros((3, 7)), b=np.zeros((3, 7)),
+                  period=1.0)
+    with pytest.raises(ValueError, match="period"):
+        CpgParams(network=TROT, a=np.zeros((4, 7)), b=np.zeros((4, 7)),
+                  period=0.0)
+    with pytest.raises(ValueError, match="finite"):
+        CpgParams(network=TROT, a=np.full((4, 7), np.inf),
+                  b=np.zeros((4, 7)), period=1.0)
