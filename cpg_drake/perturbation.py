@@ -1,0 +1,223 @@
+"""The perturbation experiment of §II-C (Fig. 3) on a CpgUnit diagram.
+
+The paper puts four signals into the RNN neurons, in rad/s: an impact of
+about 2000 into neuron 1 at t = 2 s, a constant -20 into neuron 2, a ramp of
+40 /s into neuron 3 and 20 exp(sin(2πt/T)) into neuron 4, from t = 1 s to
+2 s. We read "p rad/s into neuron i" as a rate of the neuron state,
+ẋ_i += p, and apply it through the unit's ``reflex`` port as r_i = κ_i p
+(see ``cpg_drake.cpg_unit``). The impact is a rectangular pulse of
+``impact_width_s`` (1 ms by default, one plant step: Δx_1 ≈ 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (LogVectorOutput, MatrixGain,
+                                        TrajectorySource)
+from pydrake.trajectories import PiecewisePolynomial
+
+from cpg_drake.cpg_unit import CpgParams, CpgUnit
+from cpg_drake.fourier import FourierSeries
+from cpg_drake.gaits import NUM_LEGS
+
+
+@dataclasses.dataclass
+class PerturbationConfig:
+    """The §II-C inputs (neuron-state rates, rad/s) and their timing."""
+
+    impact: float = 2000.0
+    impact_time_s: float = 2.0
+    impact_width_s: float = 0.001
+    constant: float = -20.0
+    ramp_rate: float = 40.0
+    periodic_gain: float = 20.0
+    window_s: tuple = (1.0, 2.0)
+    duration_s: float = 6.0
+    sample_dt: float = 0.001
+    tolerance_fraction: float = 0.02
+
+
+CASES = ("impact", "constant", "ramp", "periodic", "all")
+
+
+def NeuronInputs(case: str, config: PerturbationConfig, period: float,
+                 t: np.ndarray) -> np.ndarray:
+    """The input into neurons 1..4 (rad/s, ẋ units) at times t, (4, len(t))."""
+    if case not in CASES:
+        raise ValueError(f"Unknown perturbation case {case!r}; use one of "
+                         f"{CASES}")
+    u = np.zeros((NUM_LEGS, t.size))
+    t0, t1 = config.window_s
+    inside = (t >= t0) & (t < t1)
+    if case in ("impact", "all"):
+        ti = config.impact_time_s
+        u[0] = np.where((t >= ti) & (t < ti + config.impact_width_s),
+                        config.impact, 0.0)
+    if case in ("constant", "all"):
+        u[1] = np.where(inside, config.constant, 0.0)
+    if case in ("ramp", "all"):
+        u[2] = np.where(inside, config.ramp_rate * (t - t0), 0.0)
+    if case in ("periodic", "all"):
+        u[3] = np.where(inside, config.periodic_gain *
+                        np.exp(np.sin(2.0 * np.pi * t / period)), 0.0)
+    return u
+
+
+def InputEnd(case: str, config: PerturbationConfig) -> float:
+    """When the last input of a case stops."""
+    end = config.window_s[1]
+    if case == "impact":
+        return config.impact_time_s + config.impact_width_s
+    if case == "all":
+        return max(end, config.impact_time_s + config.impact_width_s)
+    return end
+
+
+def MakePerturbationDiagram(params: CpgParams, case: str | None,
+                            config: PerturbationConfig):
+    """A CpgUnit driven by the §II-C inputs; returns (diagram, unit, logs)."""
+    builder = DiagramBuilder()
+    unit = builder.AddNamedSystem("cpg_unit", CpgUnit(params, "knee"))
+    dt = config.sample_dt
+    breaks = np.arange(0.0, config.duration_s + 2 * dt, dt)
+    if case is None:
+        samples = np.zeros((NUM_LEGS, breaks.size))
+    else:
+        samples = NeuronInputs(case, config, params.period, breaks)
+    source = builder.AddNamedSystem(
+        "neuron_input", TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold(breaks, samples)))
+    a1 = params.a[:, 1]
+    floor = params.reflex_gain_floor
+    kappa = np.where(np.abs(a1) >= floor, a1, np.where(a1 < 0, -floor, floor))
+    to_reflex = builder.AddNamedSystem("neuron_to_joint_rate",
+                                       MatrixGain(np.diag(kappa)))
+    builder.Connect(source.get_output_port(), to_reflex.get_input_port())
+    builder.Connect(to_reflex.get_output_port(),
+                    unit.get_reflex_input_port())
+    logs = {
+        "position": LogVectorOutput(unit.get_position_output_port(),
+                                    builder, dt),
+        "neurons": LogVectorOutput(unit.get_neurons_output_port(), builder,
+                                   dt),
+        "input": LogVectorOutput(source.get_output_port(), builder, dt),
+    }
+    diagram = builder.Build()
+    diagram.set_name("cpg_perturbation")
+    return diagram, unit, logs
+
+
+def _Run(params, case, config):
+    diagram, unit, logs = MakePerturbationDiagram(params, case, config)
+    simulator = Simulator(diagram)
+    # The pulses are step inputs: keep the integrator from stepping over
+    # them by bounding the step to the input's sample time.
+    simulator.get_mutable_integrator().set_maximum_step_size(
+        config.sample_dt)
+    simulator.AdvanceTo(config.duration_s)
+    context = simulator.get_context()
+    pos = logs["position"].FindLog(context)
+    return (pos.sample_times(), pos.data(),
+            logs["neurons"].FindLog(context).data(),
+            logs["input"].FindLog(context).data())
+
+
+def RunPerturbationExperiment(params: CpgParams,
+                              config: PerturbationConfig | None = None):
+    """Runs the unperturbed unit and the five cases; returns metrics, runs."""
+    config = config or PerturbationConfig()
+    T = params.period
+    t, ref, ref_x, _ = _Run(params, None, config)
+    pattern = np.array([
+        FourierSeries(params.a[i], params.b[i], T).Evaluate(
+            t, params.phase_offsets[i] * T) for i in range(NUM_LEGS)])
+    before = t < config.window_s[0]
+    steady_rmse = float(np.sqrt(np.mean((ref[:, before] -
+                                         pattern[:, before]) ** 2)))
+    ptp = float(np.max(np.ptp(ref[:, t >= T], axis=1)))
+    tol = config.tolerance_fraction * ptp
+    runs = {"unperturbed": (t, ref, ref_x, None), "pattern": pattern}
+    cases = []
+    for case in CASES:
+        tc, y, x, u = _Run(params, case, config)
+        end = InputEnd(case, config)
+        err = np.max(np.abs(y - ref), axis=0)
+        outside = np.flatnonzero((err > tol) & (tc >= end))
+        if outside.size == 0:
+            recovery = 0.0
+        else:
+            recovery = float(tc[outside[-1]] + config.sample_dt - end)
+        recovered = bool(outside.size == 0 or
+                         tc[outside[-1]] < tc[-1] - 2 * T)
+        max_rate = float(np.max(np.abs(np.diff(y, axis=1))) /
+                         config.sample_dt)
+        cases.append({
+            "name": case,
+            "input_end_s": end,
+            "recovery_time_s": recovery,
+            "recovery_periods": recovery / T,
+            "recovered": recovered,
+            "max_deviation_rad": float(np.max(np.abs(y - ref))),
+            "max_output_rate_rad_s": max_rate,
+        })
+        runs[case] = (tc, y, x, u)
+    metrics = {
+        "period_s": T,
+        "tolerance_rad": tol,
+        "tolerance_fraction_of_peak_to_peak": config.tolerance_fraction,
+        "impact_width_s": config.impact_width_s,
+        "regulation_gain": params.regulation_gain,
+        "network_gait": params.network.gait,
+        "steady_state_rmse_rad": steady_rmse,
+        "cases": cases,
+        "max_recovery_periods": max(c["recovery_periods"] for c in cases),
+        "all_recovered": all(c["recovered"] for c in cases),
+        "unperturbed_max_output_rate_rad_s": float(
+            np.max(np.abs(np.diff(ref, axis=1))) / config.sample_dt),
+    }
+    return metrics, runs
+
+
+def PlotPerturbation(runs, metrics, path, config: PerturbationConfig | None
+                     = None):
+    """A figure like Fig. 3: each case's outputs against the unperturbed run."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cpg_drake.gaits import LEGS
+
+    config = config or PerturbationConfig()
+    t, ref, _, _ = runs["unperturbed"]
+    fig, axes = plt.subplots(len(CASES), 1, figsize=(10, 2.1 * len(CASES)),
+                             sharex=True)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, case_metrics in zip(axes, metrics["cases"]):
+        case = case_metrics["name"]
+        tc, y, _, u = runs[case]
+        for i in range(NUM_LEGS):
+            ax.plot(t, ref[i], "--", color=colors[i], lw=0.8, alpha=0.7)
+            ax.plot(tc, y[i], color=colors[i], lw=1.2,
+                    label=f"θ{i + 1} ({LEGS[i]})")
+        active = np.any(u != 0, axis=0)
+        if np.any(active):
+            ax.axvspan(tc[active][0], tc[active][-1] + config.sample_dt,
+                       color="0.85", zorder=0)
+        ax.set_ylabel("knee (rad)")
+        ax.set_title(f"{case}: recovered {case_metrics['recovery_time_s']:.2f}"
+                     f" s after the input "
+                     f"({case_metrics['recovery_periods']:.2f} T)",
+                     fontsize=9, loc="left")
+    axes[0].legend(ncol=4, fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("CPG outputs under neuron perturbations (solid) vs. "
+                 "unperturbed (dashed); grey: input active", fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
