@@ -1,0 +1,340 @@
+"""The terrains of Tran et al. (2009), §IV, registered on a plant's world body.
+
+  * "flat": the ground plane z = 0.
+  * "slope": a 12° climb to a 2.3 m plateau and a 12° descent back down.
+  * "rock_bars": rock bars 12 cm wide and 2-6 cm high, laid crosswise (along
+    y) and lengthwise (along x) at random spacing to make a grid net with
+    holes ("arranged crossly randomly on the ground to make a grid net").
+
+Every kind has the ground: a HalfSpace on the world body for collision plus
+a large thin box for the visuals (Meshcat does not draw a HalfSpace). The
+robot walks along +x, starting near x = 0; the features are centered on
+y = 0.
+
+The slope and bar boxes are registered on a "terrain" body welded to the
+world rather than on the world body itself: on drake 1.51, a HalfSpace plus
+more than about 70 boxes, all anchored to the world, crashes (segfault) in
+SceneGraph's broadphase (FCL's AABB tree cannot take the half space's
+infinite bounding box; compare drake issue #19263). Welded geometry lives
+in the dynamic tree, which never holds the half space; Drake filters its
+collisions with the world.
+"""
+
+# No `from __future__ import annotations`: pydrake's yaml_load_typed reads
+# the dataclass field types, which must then be real types, not strings.
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.geometry import Box, HalfSpace
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
+from pydrake.multibody.tree import (BodyIndex, ModelInstanceIndex,
+                                    SpatialInertia)
+
+TERRAIN_KINDS = ("flat", "slope", "rock_bars")
+
+
+@dataclasses.dataclass
+class TerrainConfig:
+    """A terrain (plain fields, loadable with pydrake's yaml_load_typed).
+
+    Attributes:
+        kind: One of TERRAIN_KINDS.
+        friction: Coulomb friction of the terrain (static = dynamic); 0.7 is
+            rubber on concrete, as in the paper.
+        ground_visual_size_m: Side of the (visual-only) ground box.
+
+        slope_angle_deg: Incline of the climb and of the descent.
+        slope_height_m: Plateau height.
+        slope_start_x_m: x where the climb starts.
+        slope_plateau_length_m: Plateau length between climb and descent.
+        slope_width_m: Width (along y) of the slope.
+
+        bars_start_x_m: x where the rock-bar field starts.
+        bars_length_m: Field length along x (≥ 12 m fits a 10 m traverse).
+        bars_width_m: Field width along y.
+        bar_width_m: Width of one bar.
+        bar_height_min_m, bar_height_max_m: Bar heights are uniform in this
+            range.
+        bar_spacing_m: Mean center-to-center spacing of parallel bars; with
+            0.40 m and 0.12 m bars, the holes are ≈ 0.28 m across, so the
+            0.06 m feet both land on bars and fall into holes.
+        bar_spacing_jitter: Spacings are uniform in bar_spacing_m × [1 - j,
+            1 + j], never closer than one bar width.
+        seed: Seed of numpy.random.default_rng for the bar layout.
+    """
+
+    kind: str = "flat"
+    friction: float = 0.7
+    ground_visual_size_m: float = 60.0
+    slope_angle_deg: float = 12.0
+    slope_height_m: float = 2.3
+    slope_start_x_m: float = 2.0
+    slope_plateau_length_m: float = 3.0
+    slope_width_m: float = 4.0
+    bars_start_x_m: float = 1.0
+    bars_length_m: float = 12.0
+    bars_width_m: float = 2.0
+    bar_width_m: float = 0.12
+    bar_height_min_m: float = 0.02
+    bar_height_max_m: float = 0.06
+    bar_spacing_m: float = 0.40
+    bar_spacing_jitter: float = 0.5
+    seed: int = 0
+
+    def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        if self.kind not in TERRAIN_KINDS:
+            raise ValueError(f"TerrainConfig.kind must be one of "
+                             f"{TERRAIN_KINDS}, got {self.kind!r}")
+
+        def check(name, ok, text):
+            value = getattr(self, name)
+            if (isinstance(value, bool)
+                    or not isinstance(value, (int, float))
+                    or not math.isfinite(value) or not ok(value)):
+                raise ValueError(f"TerrainConfig.{name} must be {text}, got "
+                                 f"{value!r}")
+
+        check("friction", lambda v: v > 0, "> 0")
+        check("ground_visual_size_m", lambda v: v > 0, "> 0")
+        if self.kind == "slope":
+            check("slope_angle_deg", lambda v: 0 < v < 60, "in (0, 60)")
+            check("slope_height_m", lambda v: v > 0, "> 0")
+            check("slope_start_x_m", lambda v: True, "finite")
+            check("slope_plateau_length_m", lambda v: v >= 0, ">= 0")
+            check("slope_width_m", lambda v: v > 0, "> 0")
+        if self.kind == "rock_bars":
+            check("bars_start_x_m", lambda v: True, "finite")
+            check("bar_width_m", lambda v: v > 0, "> 0")
+            check("bars_length_m", lambda v: v >= self.bar_width_m,
+                  f">= bar_width_m ({self.bar_width_m})")
+            check("bars_width_m", lambda v: v >= self.bar_width_m,
+                  f">= bar_width_m ({self.bar_width_m})")
+            check("bar_height_min_m", lambda v: v > 0, "> 0")
+            check("bar_height_max_m", lambda v: v >= self.bar_height_min_m,
+                  f">= bar_height_min_m ({self.bar_height_min_m})")
+            check("bar_spacing_m", lambda v: v > self.bar_width_m,
+                  f"> bar_width_m ({self.bar_width_m}), or there are no "
+                  f"holes")
+            check("bar_spacing_jitter", lambda v: 0 <= v < 1, "in [0, 1)")
+            if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+                raise ValueError(f"TerrainConfig.seed must be an int, got "
+                                 f"{self.seed!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class TerrainBox:
+    """One box of the terrain, in the world frame W.
+
+    Attributes:
+        name: Geometry name, e.g. "bar_cross_3" or "slope_up".
+        center: p_WBo, the box center.
+        size: Box size along its own x, y, z.
+        pitch: Rotation of the box about the world y axis (rad); a box at
+            pitch -θ rises with slope tan θ along +x.
+    """
+
+    name: str
+    center: tuple
+    size: tuple
+    pitch: float = 0.0
+
+    def pose(self) -> RigidTransform:
+        """X_WB of the box."""
+        return RigidTransform(RotationMatrix.MakeYRotation(self.pitch),
+                              np.asarray(self.center, dtype=float))
+
+    @property
+    def top(self) -> float:
+        """Height of the top face of an unrotated box."""
+        return self.center[2] + 0.5 * self.size[2]
+
+
+@dataclasses.dataclass
+class Terrain:
+    """What `AddTerrain` built.
+
+    Attributes:
+        config: The (validated) config.
+        boxes: Every box registered (slope pieces or bars), not the ground.
+        model_instance: The model instance of the welded terrain body, or
+            None for "flat".
+        body_index: The welded body holding the boxes, or None for "flat".
+    """
+
+    config: TerrainConfig
+    boxes: list
+    model_instance: ModelInstanceIndex | None = None
+    body_index: BodyIndex | None = None
+
+    @property
+    def bars(self) -> list:
+        """The rock bars (empty unless kind == "rock_bars")."""
+        return [b for b in self.boxes if b.name.startswith("bar_")]
+
+    def HeightAt(self, x, y) -> np.ndarray:
+        """Terrain surface height at (x, y), numpy-broadcast; 0 on the
+        ground."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        c = self.config
+        if c.kind == "slope":
+            tan = math.tan(math.radians(c.slope_angle_deg))
+            x0, x1, x2, x3 = _SlopeBreaks(c)
+            z = np.clip(np.minimum((x - x0) * tan, (x3 - x) * tan), 0.0,
+                        c.slope_height_m)
+            return np.where(np.abs(y) <= 0.5 * c.slope_width_m, z, 0.0)
+        z = np.zeros(x.shape)
+        for b in self.bars:
+            inside = ((np.abs(x - b.center[0]) <= 0.5 * b.size[0])
+                      & (np.abs(y - b.center[1]) <= 0.5 * b.size[1]))
+            z = np.where(inside, np.maximum(z, b.top), z)
+        return z
+
+    def Describe(self) -> dict:
+        """A JSON-friendly description (config and boxes)."""
+        return {"config": dataclasses.asdict(self.config),
+                "boxes": [dataclasses.asdict(b) for b in self.boxes]}
+
+
+def _SlopeBreaks(c: TerrainConfig):
+    """x of: climb start, plateau start, plateau end, descent end."""
+    run = c.slope_height_m / math.tan(math.radians(c.slope_angle_deg))
+    x0 = c.slope_start_x_m
+    x1 = x0 + run
+    x2 = x1 + c.slope_plateau_length_m
+    return x0, x1, x2, x2 + run
+
+
+def _SlopeBoxes(c: TerrainConfig) -> list:
+    theta = math.radians(c.slope_angle_deg)
+    h, w = c.slope_height_m, c.slope_width_m
+    x0, x1, x2, x3 = _SlopeBreaks(c)
+    # Ramps thick enough that their underside reaches the ground everywhere,
+    # so there is no hollow under them; the excess is below z = 0.
+    t = h / math.cos(theta) + 0.1
+    length = h / math.sin(theta)
+    boxes = []
+    for name, (xa, xb), sign in (("slope_up", (x0, x1), 1.0),
+                                 ("slope_down", (x2, x3), -1.0)):
+        # Top-face midpoint, minus half the thickness along the top normal.
+        normal = np.array([-sign * math.sin(theta), 0.0, math.cos(theta)])
+        center = np.array([0.5 * (xa + xb), 0.0, 0.5 * h]) - 0.5 * t * normal
+        boxes.append(TerrainBox(name, tuple(center), (length, w, t),
+                                pitch=-sign * theta))
+    if c.slope_plateau_length_m > 0:
+        boxes.append(TerrainBox(
+            "slope_plateau", (0.5 * (x1 + x2), 0.0, 0.5 * h),
+            (c.slope_plateau_length_m, w, h)))
+    return boxes
+
+
+def _Spacings(rng, start, stop, c):
+    """Bar centers from start + w/2 to at most stop - w/2 at random
+    spacing."""
+    w = c.bar_width_m
+    lo = max(c.bar_spacing_m * (1 - c.bar_spacing_jitter), w)
+    hi = max(c.bar_spacing_m * (1 + c.bar_spacing_jitter), lo)
+    centers = [start + 0.5 * w]
+    while True:
+        nxt = centers[-1] + rng.uniform(lo, hi)
+        if nxt > stop - 0.5 * w:
+            return np.array(centers)
+        centers.append(nxt)
+
+
+def _RockBarBoxes(c: TerrainConfig) -> list:
+    rng = np.random.default_rng(c.seed)
+    w = c.bar_width_m
+    x_start, x_stop = c.bars_start_x_m, c.bars_start_x_m + c.bars_length_m
+    half = 0.5 * c.bars_width_m
+    xs = _Spacings(rng, x_start, x_stop, c)
+    ys = _Spacings(rng, -half, half, c)
+    # Center the lengthwise lines in the field.
+    ys = ys + 0.5 * ((half - 0.5 * w) - ys[-1])
+
+    def height():
+        return float(rng.uniform(c.bar_height_min_m, c.bar_height_max_m))
+
+    boxes = []
+    for j, x in enumerate(xs):
+        hj = height()
+        boxes.append(TerrainBox(f"bar_cross_{j}", (float(x), 0.0, 0.5 * hj),
+                                (w, c.bars_width_m, hj)))
+    # Lengthwise bars broken at the crosswise ones, each piece with its own
+    # height, so the net has a different height almost everywhere.
+    for m, y in enumerate(ys):
+        for j in range(len(xs) - 1):
+            hj = height()
+            xa, xb = xs[j], xs[j + 1]
+            boxes.append(TerrainBox(
+                f"bar_long_{m}_{j}", (float(0.5 * (xa + xb)), float(y),
+                                      0.5 * hj),
+                (float(xb - xa), w, hj)))
+    return boxes
+
+
+# Visual colors (RGBA).
+_GROUND_COLOR = np.array([0.55, 0.57, 0.55, 1.0])
+_SLOPE_COLOR = np.array([0.72, 0.62, 0.45, 1.0])
+_BAR_LOW_COLOR = np.array([0.55, 0.45, 0.38, 1.0])
+_BAR_HIGH_COLOR = np.array([0.35, 0.28, 0.24, 1.0])
+
+
+def AddTerrain(plant: MultibodyPlant,
+               config: TerrainConfig | None = None) -> Terrain:
+    """Registers the terrain's collision and visual geometry on the world
+    body of ``plant`` (before Finalize()).
+
+    Returns:
+        The `Terrain`, with HeightAt(x, y) and the list of boxes.
+
+    Raises:
+        ValueError: on a bad config (the message names the field).
+    """
+    config = TerrainConfig() if config is None else config
+    config.Validate()
+    if plant.is_finalized():
+        raise ValueError("AddTerrain must be called before plant.Finalize()")
+    world = plant.world_body()
+    friction = CoulombFriction(config.friction, config.friction)
+    plant.RegisterCollisionGeometry(world, RigidTransform(), HalfSpace(),
+                                    "ground", friction)
+    size, thickness = config.ground_visual_size_m, 0.02
+    plant.RegisterVisualGeometry(
+        world, RigidTransform([0.0, 0.0, -0.5 * thickness]),
+        Box(size, size, thickness), "ground_visual", _GROUND_COLOR)
+
+    if config.kind == "slope":
+        boxes = _SlopeBoxes(config)
+    elif config.kind == "rock_bars":
+        boxes = _RockBarBoxes(config)
+    else:
+        boxes = []
+    if not boxes:
+        return Terrain(config=config, boxes=boxes)
+    name = "terrain"
+    n = 1
+    while plant.HasModelInstanceNamed(name):
+        name, n = f"terrain_{n}", n + 1
+    model = plant.AddModelInstance(name)
+    # Welded, so its inertia never matters; any valid value will do.
+    body = plant.AddRigidBody(name, model,
+                              SpatialInertia.SolidBoxWithMass(1.0, 0.1, 0.1,
+                                                              0.1))
+    plant.WeldFrames(plant.world_frame(), body.body_frame())
+    span = max(config.bar_height_max_m - config.bar_height_min_m, 1e-9)
+    for b in boxes:
+        shape = Box(*b.size)
+        if b.name.startswith("bar_"):
+            s = (b.size[2] - config.bar_height_min_m) / span
+            color = (1 - s) * _BAR_LOW_COLOR + s * _BAR_HIGH_COLOR
+        else:
+            color = _SLOPE_COLOR
+        plant.RegisterCollisionGeometry(body, b.pose(), shape, b.name,
+                                        friction)
+        plant.RegisterVisualGeometry(body, b.pose(), shape,
+                                     b.name + "_visual", color)
+    return Terrain(config=config, boxes=boxes, model_instance=model,
+                   body_index=body.index())
