@@ -3,9 +3,14 @@ driving that joint in all four legs.
 
 State (continuous, integrated by Drake's Simulator):
   * x (8): the Eq. 3 neurons;
-  * the linear oscillators (c_ni, s_ni) = (cos φ_ni, sin φ_ni) for each
-    leg i and harmonic n = 1..N, with ċ = -Ω_ni s, ṡ = Ω_ni c and
-    Ω_ni = n (ω + 2π ḟ_i), f_i the leg's phase offset (fraction of T).
+  * ψ (4): the phase of each leg's linear oscillators. The oscillator of
+    harmonic n of leg i is (c_ni, s_ni) = (cos nψ_i, sin nψ_i), the solution
+    of ċ = -nΩ_i s, ṡ = nΩ_i c; we integrate it in this phase form,
+    ψ̇_i = Ω_i = ω + 2π ḟ_i (f_i the leg's phase offset as a fraction of T),
+    which every explicit integrator integrates exactly. In Cartesian form
+    the 6th harmonic would drift in amplitude (by e^2.8 per second under
+    explicit Euler at 1 ms and T = 0.5 s), and the harmonics would lose
+    their phase lock.
 
 Neurons 1..4 get the phase regulation of Eq. 5, r_i = c (cos φ_1i - x_i), and
 the reflex. The output is Eq. 4, written as
@@ -34,10 +39,11 @@ joint commands stay continuous through a speed or gait change.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from cpg_drake.fourier import FourierSeries
 from cpg_drake.gaits import NUM_LEGS, Gait
@@ -147,34 +153,92 @@ class _Blend:
 
 @dataclasses.dataclass(frozen=True)
 class _Runtime:
-    """What the callbacks need, precomputed; stored as a context parameter."""
+    """What the callbacks need, precomputed; stored as a context parameter.
 
-    W: np.ndarray
-    alpha: np.ndarray
-    rates: np.ndarray          # τ scaled to the running period
-    omega: float
+    Three quantities blend at run time, each with its own C¹ smoothstep:
+    the Fourier coefficients, the leg offsets, and the network dynamics
+    (W, α, τ at the running period, ω) packed in one vector, so that a gait
+    change (new network and period) keeps θ and θ̇ continuous. Outside a
+    blend, ``steady_*`` hold the end values already unpacked, so a callback
+    does a handful of numpy operations.
+    """
+
     regulation_gain: float
     reflex_gain_floor: float
     harmonics: np.ndarray      # [1..N]
     coefficients: _Blend       # values: stacked (2, 4, N+1) a and b
     offsets: _Blend            # values: (4,) fractions of T
-    params: CpgParams
+    network: _Blend            # values: _PackNetwork
+    params: CpgParams          # the targets
+    steady_coefficients: tuple  # (a0, A, B, κ, 1/κ) of coefficients.end
+    steady_network: tuple      # (W, α, rates, ω) of network.end
+
+    def Coefficients(self, t):
+        """(a0, A, B, κ, 1/κ, d(a, b)/dt or None) at time t."""
+        coef, dcoef = self.coefficients.At(t)
+        if dcoef is None and coef is self.coefficients.end:
+            return (*self.steady_coefficients, None)
+        return (*_SplitCoefficients(coef, self.reflex_gain_floor), dcoef)
+
+    def Network(self, t):
+        """(W, α, τ, ω) at time t."""
+        packed, dpacked = self.network.At(t)
+        if dpacked is None and packed is self.network.end:
+            return self.steady_network
+        return _UnpackNetwork(packed)
+
+
+def _SplitCoefficients(coef, floor):
+    a, b = coef[0], coef[1]
+    a1 = a[:, 1]
+    kappa = np.where(np.abs(a1) >= floor, a1,
+                     np.where(a1 < 0.0, -floor, floor))
+    return a[:, 0].copy(), a[:, 1:].copy(), b[:, 1:].copy(), kappa, \
+        1.0 / kappa
+
+
+def _PackNetwork(params: CpgParams) -> np.ndarray:
+    """The dynamics a unit runs: W, α, τ scaled to the period, and ω."""
+    net = params.network
+    return np.concatenate([net.W.ravel(), net.alpha,
+                           net.Rates(params.period),
+                           [2.0 * np.pi / params.period]])
+
+
+def _UnpackNetwork(packed):
+    n = NUM_NEURONS
+    return (packed[:n * n].reshape(n, n), packed[n * n:n * n + n],
+            packed[n * n + n:n * n + 2 * n], float(packed[-1]))
 
 
 def _MakeRuntime(params: CpgParams, coefficients: _Blend | None = None,
-                 offsets: _Blend | None = None) -> _Runtime:
-    net = params.network
+                 offsets: _Blend | None = None,
+                 network: _Blend | None = None) -> _Runtime:
     coef = np.stack([params.a, params.b])
     off = np.asarray(params.phase_offsets, dtype=float)
+    packed = _PackNetwork(params)
+    coefficients = coefficients or _Blend(coef, coef)
+    network = network or _Blend(packed, packed)
     return _Runtime(
-        W=net.W, alpha=net.alpha, rates=net.Rates(params.period),
-        omega=2.0 * np.pi / params.period,
         regulation_gain=params.regulation_gain,
         reflex_gain_floor=params.reflex_gain_floor,
         harmonics=np.arange(1, params.num_harmonics + 1, dtype=float),
-        coefficients=coefficients or _Blend(coef, coef),
+        coefficients=coefficients,
         offsets=offsets or _Blend(off, off),
-        params=params)
+        network=network,
+        params=params,
+        steady_coefficients=_SplitCoefficients(coefficients.end,
+                                               params.reflex_gain_floor),
+        steady_network=_UnpackNetwork(network.end))
+
+
+def _Retarget(blend: _Blend, end, t: float, duration: float) -> _Blend:
+    """A blend from the value at t to ``end``; an unchanged target keeps the
+    blend that is already running."""
+    if np.array_equal(blend.end, end):
+        return blend
+    current, _ = blend.At(t)
+    return _Blend(np.array(current, copy=True), np.asarray(end), t, duration)
 
 
 class CpgUnit(LeafSystem):
@@ -203,17 +267,25 @@ class CpgUnit(LeafSystem):
         super().__init__()
         self.set_name(name)
         self._num_harmonics = params.num_harmonics
-        N = self._num_harmonics
-        self._num_osc = NUM_LEGS * N
         self._params_index = self.DeclareAbstractParameter(
             AbstractValue.Make(_MakeRuntime(params)))
         x0 = self._InitialState(params, 0.0)
         self.DeclareContinuousState(BasicVector(x0))
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
+        # θ and θ̇ come from one evaluation, cached until time, state,
+        # parameters or the reflex input change.
+        self._command_cache = self.DeclareCacheEntry(
+            description="joint_command",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(2 * NUM_LEGS)),
+                calc=self._CalcCommand),
+            prerequisites_of_calc={self.all_sources_ticket()})
         self._position_port = self.DeclareVectorOutputPort(
-            "position", NUM_LEGS, self._CalcPosition)
+            "position", NUM_LEGS, self._CalcPosition,
+            prerequisites_of_calc={self._command_cache.ticket()})
         self._velocity_port = self.DeclareVectorOutputPort(
-            "velocity", NUM_LEGS, self._CalcVelocity)
+            "velocity", NUM_LEGS, self._CalcVelocity,
+            prerequisites_of_calc={self._command_cache.ticket()})
         self._neurons_port = self.DeclareVectorOutputPort(
             "neurons", NUM_NEURONS, self._CalcNeurons,
             prerequisites_of_calc={self.xc_ticket()})
@@ -238,21 +310,16 @@ class CpgUnit(LeafSystem):
     def num_harmonics(self) -> int:
         return self._num_harmonics
 
-    def _Split(self, z):
-        N, M = self._num_harmonics, self._num_osc
-        x = z[:NUM_NEURONS]
-        c = z[NUM_NEURONS:NUM_NEURONS + M].reshape(NUM_LEGS, N)
-        s = z[NUM_NEURONS + M:NUM_NEURONS + 2 * M].reshape(NUM_LEGS, N)
-        return x, c, s
-
     def _InitialState(self, params: CpgParams, t: float) -> np.ndarray:
-        """On the target cycle at time t: x = [cos φ_1; sin φ_1], (c, s)."""
-        N = params.num_harmonics
-        phi1 = 2.0 * np.pi * (t / params.period +
-                              np.asarray(params.phase_offsets))
-        phases = np.outer(phi1, np.arange(1, N + 1))
-        return np.concatenate([np.cos(phi1), np.sin(phi1),
-                               np.cos(phases).ravel(), np.sin(phases).ravel()])
+        """On the target cycle at time t: x = [cos ψ; sin ψ], ψ = φ_1."""
+        psi = 2.0 * np.pi * (t / params.period +
+                             np.asarray(params.phase_offsets))
+        return np.concatenate([np.cos(psi), np.sin(psi), psi])
+
+    def OscillatorPhases(self, context) -> np.ndarray:
+        """ψ_i = φ_1i of each leg (rad, unwrapped)."""
+        return context.get_continuous_state_vector().CopyToVector()[
+            NUM_NEURONS:]
 
     def SetInitialState(self, context, t: float | None = None) -> None:
         """Puts the unit on its target cycle at the context's time (or t)."""
@@ -281,120 +348,133 @@ class CpgUnit(LeafSystem):
         context.get_mutable_abstract_parameter(self._params_index).set_value(
             _MakeRuntime(params))
 
+    def _Blend(self, context, params: CpgParams,
+               transition_s: float | None) -> None:
+        """Blends every quantity whose target changed to ``params``."""
+        if params.num_harmonics != self._num_harmonics:
+            raise ValueError(f"this unit was built with "
+                             f"{self._num_harmonics} harmonics, got "
+                             f"{params.num_harmonics}")
+        rt = self._Runtime(context)
+        t = context.get_time()
+        d = params.transition_s if transition_s is None else transition_s
+        if not (np.isfinite(d) and d >= 0):
+            raise ValueError(f"transition_s must be >= 0, got {d!r}")
+        current, _ = rt.offsets.At(t)
+        offsets = np.asarray(params.phase_offsets, dtype=float)
+        if not np.array_equal(offsets, rt.offsets.end):
+            # The shortest way round the cycle.
+            offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
+        context.get_mutable_abstract_parameter(self._params_index).set_value(
+            _MakeRuntime(
+                params,
+                coefficients=_Retarget(rt.coefficients,
+                                       np.stack([params.a, params.b]), t, d),
+                offsets=_Retarget(rt.offsets, offsets, t, d),
+                network=_Retarget(rt.network, _PackNetwork(params), t, d)))
+
     def SetFourierCoefficients(self, context, a, b,
                                transition_s: float | None = None) -> None:
         """Blends to new coefficients (4, N+1) from the context's time on.
 
         This is how a speed or stride change is made without a rebuild.
         """
-        rt = self._Runtime(context)
-        params = dataclasses.replace(rt.params, a=a, b=b)
-        if params.num_harmonics != self._num_harmonics:
-            raise ValueError(f"expected {self._num_harmonics} harmonics")
-        t = context.get_time()
-        current, _ = rt.coefficients.At(t)
-        duration = (params.transition_s if transition_s is None
-                    else transition_s)
-        blend = _Blend(current, np.stack([params.a, params.b]), t, duration)
-        context.get_mutable_abstract_parameter(self._params_index).set_value(
-            _MakeRuntime(params, coefficients=blend, offsets=rt.offsets))
+        self._Blend(context, dataclasses.replace(self.get_params(context),
+                                                 a=a, b=b), transition_s)
 
     def SetGait(self, context, gait: Gait | tuple,
                 network: RecurrentNetwork | None = None,
                 transition_s: float | None = None) -> None:
-        """Changes the leg phase offsets (and optionally the network).
+        """Changes the leg phase offsets and optionally the network.
 
-        The offsets blend along the shortest way round the cycle; the
-        network is swapped at once (its state x is continuous, and the
-        regulation pulls it onto the new cycle).
+        The offsets blend along the shortest way round the cycle and the
+        network's W, α and τ blend to the new ones, so θ stays C¹; the
+        regulation holds neurons 1..4 on the moving targets meanwhile.
         """
-        rt = self._Runtime(context)
         offsets = gait.phase_offsets if isinstance(gait, Gait) else gait
-        params = dataclasses.replace(
-            rt.params, phase_offsets=tuple(offsets),
-            network=network or rt.params.network)
-        t = context.get_time()
-        current, _ = rt.offsets.At(t)
-        target = np.asarray(params.phase_offsets, dtype=float)
-        target = current + (np.mod(target - current + 0.5, 1.0) - 0.5)
-        duration = (params.transition_s if transition_s is None
-                    else transition_s)
-        blend = _Blend(current, target, t, duration)
-        context.get_mutable_abstract_parameter(self._params_index).set_value(
-            _MakeRuntime(params, coefficients=rt.coefficients, offsets=blend))
+        params = self.get_params(context)
+        self._Blend(context, dataclasses.replace(
+            params, phase_offsets=tuple(offsets),
+            network=network or params.network), transition_s)
 
-    def SetPeriod(self, context, period: float) -> None:
-        """Changes T: ω and τ scale at once, without retraining."""
-        rt = self._Runtime(context)
-        params = dataclasses.replace(rt.params, period=period)
-        context.get_mutable_abstract_parameter(self._params_index).set_value(
-            _MakeRuntime(params, coefficients=rt.coefficients,
-                         offsets=rt.offsets))
+    def SetPeriod(self, context, period: float,
+                  transition_s: float | None = None) -> None:
+        """Changes T: ω and τ scale together, without retraining (blended)."""
+        self._Blend(context, dataclasses.replace(self.get_params(context),
+                                                 period=period),
+                    transition_s)
 
     def ReflexTimeConstant(self, context=None) -> float:
         """1/λ with λ = τ(1 + c): how fast a reflex offset builds and fades."""
         rt = (self._Runtime(context) if context is not None else
               self._Runtime(self.CreateDefaultContext()))
-        return float(1.0 / (np.mean(rt.rates) * (1.0 + rt.regulation_gain)))
+        rates = rt.steady_network[2]
+        return float(1.0 / (np.mean(rates) * (1.0 + rt.regulation_gain)))
 
     # --- Dynamics. ---
 
-    def _Evaluate(self, context):
-        """Everything the callbacks share: derivatives and the output."""
+    def _Reflex(self, context, t):
+        if not self._reflex_port.HasValue(context):
+            return 0.0
+        r = self._reflex_port.Eval(context)
+        if not math.isfinite(r.sum()):  # cheaper than np.isfinite(r).all()
+            raise RuntimeError(
+                f"CpgUnit '{self.get_name()}': non-finite reflex input "
+                f"{np.asarray(r).tolist()} at t = {t:.4f} s")
+        return r
+
+    def _Dynamics(self, context, rt, t, z, inv_kappa):
+        """ẋ (Eq. 3 with Eq. 5 and the reflex) and ψ̇ = Ω."""
+        W, alpha, rates, omega = rt.Network(t)
+        x = z[:NUM_NEURONS]
+        psi = z[NUM_NEURONS:]
+        R = np.zeros(NUM_NEURONS)
+        R[:NUM_LEGS] = rt.regulation_gain * (np.cos(psi) - x[:NUM_LEGS])
+        xdot = rates * (-x + alpha * np.tanh(W @ x) + R)
+        xdot[:NUM_LEGS] += self._Reflex(context, t) * inv_kappa
+        _, doff = rt.offsets.At(t)
+        Omega = omega if doff is None else omega + 2.0 * np.pi * doff
+        return xdot, np.broadcast_to(Omega, (NUM_LEGS,))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
         rt = self._Runtime(context)
         t = context.get_time()
         z = context.get_continuous_state_vector().CopyToVector()
-        x, c, s = self._Split(z)
-        if self._reflex_port.HasValue(context):
-            r = self._reflex_port.Eval(context)
-            if not np.all(np.isfinite(r)):
-                raise RuntimeError(
-                    f"CpgUnit '{self.get_name()}': non-finite reflex input "
-                    f"{np.asarray(r).tolist()} at t = {t:.4f} s")
-        else:
-            r = np.zeros(NUM_LEGS)
-        coef, dcoef = rt.coefficients.At(t)
-        _, doff = rt.offsets.At(t)
-        a, b = coef[0], coef[1]
-        a1 = a[:, 1]
-        floor = rt.reflex_gain_floor
-        kappa = np.where(np.abs(a1) >= floor, a1,
-                         np.where(a1 < 0.0, -floor, floor))
-        # Eq. 3 with the Eq. 5 regulation and the reflex on neurons 1..4.
-        R = np.zeros(NUM_NEURONS)
-        R[:NUM_LEGS] = rt.regulation_gain * (c[:, 0] - x[:NUM_LEGS])
-        xdot = rt.rates * (-x + rt.alpha * np.tanh(rt.W @ x) + R)
-        xdot[:NUM_LEGS] += r / kappa
-        # Linear oscillators.
-        leg_rate = rt.omega + (0.0 if doff is None else 2.0 * np.pi * doff)
-        Omega = np.outer(leg_rate, rt.harmonics)
-        cdot = -Omega * s
-        sdot = Omega * c
-        # Output, Eq. 4.
-        xi = x[:NUM_LEGS]
-        dev = xi - c[:, 0]
-        theta = a[:, 0] + np.sum(a[:, 1:] * c + b[:, 1:] * s, axis=1) \
-            + kappa * dev
-        theta_dot = np.sum(a[:, 1:] * cdot + b[:, 1:] * sdot, axis=1) \
-            + kappa * (xdot[:NUM_LEGS] - cdot[:, 0])
+        inv_kappa = rt.Coefficients(t)[4]
+        xdot, Omega = self._Dynamics(context, rt, t, z, inv_kappa)
+        derivatives.get_mutable_vector().SetFromVector(
+            np.concatenate([xdot, Omega]))
+
+    def _CalcCommand(self, context, value):
+        """θ (Eq. 4) and θ̇, one evaluation for both output ports."""
+        rt = self._Runtime(context)
+        t = context.get_time()
+        z = context.get_continuous_state_vector().CopyToVector()
+        a0, A, B, kappa, inv_kappa, dcoef = rt.Coefficients(t)
+        xdot, Omega = self._Dynamics(context, rt, t, z, inv_kappa)
+        phases = np.outer(z[NUM_NEURONS:], rt.harmonics)   # (4, N): nψ_i
+        C, S = np.cos(phases), np.sin(phases)
+        dev = z[:NUM_LEGS] - C[:, 0]
+        theta = a0 + np.einsum("ij,ij->i", A, C) + \
+            np.einsum("ij,ij->i", B, S) + kappa * dev
+        nOmega = Omega[:, None] * rt.harmonics               # dφ_ni/dt
+        theta_dot = np.einsum("ij,ij->i", B * nOmega, C) - \
+            np.einsum("ij,ij->i", A * nOmega, S) + \
+            kappa * (xdot[:NUM_LEGS] + Omega * S[:, 0])
         if dcoef is not None:
             da, db = dcoef[0], dcoef[1]
-            theta_dot = theta_dot + da[:, 0] + np.sum(
-                da[:, 1:] * c + db[:, 1:] * s, axis=1)
-            moving = np.abs(a1) >= floor
+            theta_dot = theta_dot + da[:, 0] + \
+                np.einsum("ij,ij->i", da[:, 1:], C) + \
+                np.einsum("ij,ij->i", db[:, 1:], S)
+            moving = np.abs(A[:, 0]) >= rt.reflex_gain_floor
             theta_dot = theta_dot + np.where(moving, da[:, 1], 0.0) * dev
-        zdot = np.concatenate([xdot, cdot.ravel(), sdot.ravel()])
-        return zdot, theta, theta_dot, x
-
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        zdot, *_ = self._Evaluate(context)
-        derivatives.get_mutable_vector().SetFromVector(zdot)
+        value.set_value(np.concatenate([theta, theta_dot]))
 
     def _CalcPosition(self, context, output):
-        output.SetFromVector(self._Evaluate(context)[1])
+        output.SetFromVector(self._command_cache.Eval(context)[:NUM_LEGS])
 
     def _CalcVelocity(self, context, output):
-        output.SetFromVector(self._Evaluate(context)[2])
+        output.SetFromVector(self._command_cache.Eval(context)[NUM_LEGS:])
 
     def _CalcNeurons(self, context, output):
         output.SetFromVector(

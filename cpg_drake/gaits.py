@@ -23,13 +23,13 @@ class Gait:
     Attributes:
         name: Table I name.
         phase_offsets: φ_i / T for LF, RF, LH, RH, each in [0, 1).
-        duty_factor: Fraction of the period each foot is on the ground in the
-            leg motions we design for this gait (not part of Table I).
+
+    The leg motions run with a gait (period, duty factor) are our design,
+    not Table I's: see ``cpg_drake.klibrary.GAIT_MOTIONS``.
     """
 
     name: str
     phase_offsets: tuple[float, float, float, float]
-    duty_factor: float = 0.5
 
     def __post_init__(self):
         offsets = np.asarray(self.phase_offsets, dtype=float)
@@ -37,10 +37,6 @@ class Gait:
             raise ValueError(
                 f"Gait {self.name!r}: phase_offsets must be {NUM_LEGS} finite "
                 f"fractions of the period, got {self.phase_offsets!r}")
-        if not 0.0 < self.duty_factor < 1.0:
-            raise ValueError(
-                f"Gait {self.name!r}: duty_factor must be in (0, 1), got "
-                f"{self.duty_factor}")
 
     def phases_rad(self) -> np.ndarray:
         """Leg phases ψ_i = 2π φ_i / T (radians), shape (4,)."""
@@ -52,17 +48,16 @@ class Gait:
         return np.mod(lags, 360.0)
 
 
-# Table I. Duty factors are our leg-motion design choice: a walk keeps three
-# feet down, trot and pace two, the flight gaits are shorter on the ground.
+# Table I.
 GAITS: dict[str, Gait] = {
     g.name: g
     for g in (
-        Gait("walk", (0.0, 0.5, 0.25, 0.75), duty_factor=0.75),
-        Gait("trot", (0.0, 0.5, 0.5, 0.0), duty_factor=0.5),
-        Gait("pace", (0.0, 0.5, 0.0, 0.5), duty_factor=0.5),
-        Gait("jump", (0.25, 0.25, 0.0, 0.0), duty_factor=0.5),
-        Gait("bound", (0.0, 0.0, 0.5, 0.5), duty_factor=0.5),
-        Gait("pronk", (0.0, 0.0, 0.0, 0.0), duty_factor=0.5),
+        Gait("walk", (0.0, 0.5, 0.25, 0.75)),
+        Gait("trot", (0.0, 0.5, 0.5, 0.0)),
+        Gait("pace", (0.0, 0.5, 0.0, 0.5)),
+        Gait("jump", (0.25, 0.25, 0.0, 0.0)),
+        Gait("bound", (0.0, 0.0, 0.5, 0.5)),
+        Gait("pronk", (0.0, 0.0, 0.0, 0.0)),
     )
 }
 

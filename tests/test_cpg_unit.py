@@ -37,7 +37,7 @@ def test_ports():
     assert unit.get_velocity_output_port().size() == 4
     assert unit.get_neurons_output_port().size() == 8
     context = unit.CreateDefaultContext()
-    assert context.num_continuous_states() == 8 + 2 * 4 * 6
+    assert context.num_continuous_states() == 8 + 4   # neurons, leg phases
 
 
 def test_derivatives_and_outputs_match_closed_form():
@@ -55,18 +55,18 @@ def test_derivatives_and_outputs_match_closed_form():
     derivs = derivatives.CopyToVector()
 
     x = z[:8]
-    c = z[8:32].reshape(4, 6)
-    s = z[32:56].reshape(4, 6)
+    psi = z[8:]
+    n = np.arange(1, 7)
+    c, s = np.cos(np.outer(psi, n)), np.sin(np.outer(psi, n))
     net = params.network
     R = np.zeros(8)
     R[:4] = params.regulation_gain * (c[:, 0] - x[:4])
     a1 = params.a[:, 1]                      # |a1| = 0.098 > floor: Eq. 4
     xdot = net.tau * (-x + net.alpha * np.tanh(net.W @ x) + R)
     xdot[:4] += r / a1
-    w = 2 * np.pi * np.arange(1, 7)
     np.testing.assert_allclose(derivs[:8], xdot, rtol=1e-12)
-    np.testing.assert_allclose(derivs[8:32], (-w * s).ravel(), rtol=1e-12)
-    np.testing.assert_allclose(derivs[32:], (w * c).ravel(), rtol=1e-12)
+    # The linear oscillators in phase form: ψ̇ = ω.
+    np.testing.assert_allclose(derivs[8:], 2 * np.pi / params.period)
 
     # Eq. 4: θ_i = a_1 x_i + a_0 + b_1 sin φ_1i + Σ_{n≥2} (...)
     a, b = params.a, params.b

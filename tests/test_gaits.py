@@ -34,5 +34,3 @@ def test_bad_gait():
         GetGait("gallop")
     with pytest.raises(ValueError, match="phase_offsets"):
         Gait("bad", (0.0, 0.5))
-    with pytest.raises(ValueError, match="duty_factor"):
-        Gait("bad", (0, 0, 0, 0), duty_factor=1.5)
