@@ -1,0 +1,190 @@
+"""The k-library of §III-A: Fourier coefficients of the joint patterns over a
+discrete grid of k = (speed, step height), computed once (IK + Fourier) and
+stored in ``models/library/<gait>.npz`` (numeric arrays only, loaded without
+pickle), so that the controller loads coefficients instead of recomputing
+inverse kinematics.
+
+Between grid points the coefficients are interpolated bilinearly. Fourier
+coefficients are linear in the pattern, so this blends the two neighbouring
+patterns; the paper loads the nearest entry (``interpolate=False``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from cpg_drake.fourier import DEFAULT_NUM_HARMONICS
+from cpg_drake.gaits import GetGait
+from cpg_drake.io import ReadNpz, WriteNpzAtomic
+from cpg_drake.kinematics import DEFAULT_LEG_GEOMETRY, LegGeometry
+from cpg_drake.leg_motion import LegMotionDesign, PatternCoefficients
+from cpg_drake.resources import ModelsDir
+
+@dataclasses.dataclass(frozen=True)
+class GaitMotion:
+    """Our leg-motion design per gait (not part of Table I).
+
+    Attributes:
+        period: Stride period T (s).
+        duty_factor: Fraction of T each foot is on the ground.
+        max_speed: Top of the speed grid (m/s); the stroke v β T must stay
+            within the leg's reach.
+    """
+
+    period: float
+    duty_factor: float
+    max_speed: float
+
+
+# A short trot period keeps the open-loop trot from toppling about its
+# support diagonal; a little four-foot overlap (β = 0.55) damps the slow roll
+# mode at low speed. The walk needs its three-foot support (β = 0.75).
+GAIT_MOTIONS = {
+    "walk": GaitMotion(period=0.8, duty_factor=0.75, max_speed=0.6),
+    "trot": GaitMotion(period=0.5, duty_factor=0.55, max_speed=1.2),
+    "pace": GaitMotion(period=0.5, duty_factor=0.55, max_speed=1.2),
+    "jump": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.2),
+    "bound": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.2),
+    "pronk": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.2),
+}
+SPEED_STEP = 0.1
+DEFAULT_STEP_HEIGHTS = (0.04, 0.06, 0.08, 0.10, 0.12)
+
+
+def DefaultSpeeds(gait: str) -> tuple:
+    """0, 0.1, ... up to the gait's max_speed (m/s)."""
+    top = GAIT_MOTIONS[GetGait(gait).name].max_speed
+    return tuple(np.round(np.arange(0.0, top + 1e-9, SPEED_STEP), 3))
+
+
+@dataclasses.dataclass(frozen=True)
+class KLibrary:
+    """Coefficients a, b of shape (speeds, heights, 4 joints, 4 legs, N+1)."""
+
+    gait: str
+    period: float
+    duty_factor: float
+    speeds: np.ndarray
+    step_heights: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    design: dict
+
+    def __post_init__(self):
+        shape = (len(self.speeds), len(self.step_heights), 4, 4)
+        if self.a.shape[:4] != shape or self.b.shape != self.a.shape:
+            raise ValueError(f"KLibrary {self.gait}: coefficient arrays of "
+                             f"shape {self.a.shape} do not match the grid "
+                             f"{shape}")
+        for name in ("speeds", "step_heights"):
+            grid = np.asarray(getattr(self, name))
+            if grid.size < 1 or np.any(np.diff(grid) <= 0):
+                raise ValueError(f"KLibrary {self.gait}: {name} must be "
+                                 f"increasing")
+        if not (np.all(np.isfinite(self.a)) and np.all(np.isfinite(self.b))):
+            raise ValueError(f"KLibrary {self.gait}: non-finite coefficients")
+
+    @property
+    def speed_range(self) -> tuple[float, float]:
+        return float(self.speeds[0]), float(self.speeds[-1])
+
+    @property
+    def step_height_range(self) -> tuple[float, float]:
+        return float(self.step_heights[0]), float(self.step_heights[-1])
+
+    def Coefficients(self, speed: float, step_height: float,
+                     interpolate: bool = True):
+        """(a, b), each (4 joint types, 4 legs, N+1), at k = (v, h)."""
+        si, sw = _Bracket(self.speeds, speed, "speed_mps", self.gait)
+        hi, hw = _Bracket(self.step_heights, step_height, "step_height_m",
+                          self.gait)
+        if not interpolate:
+            si, sw = (si + 1, 0.0) if sw > 0.5 else (si, 0.0)
+            hi, hw = (hi + 1, 0.0) if hw > 0.5 else (hi, 0.0)
+
+        def Blend(c):
+            s0 = (1 - hw) * c[si, hi] + hw * c[si, min(hi + 1, c.shape[1] - 1)]
+            s1i = min(si + 1, c.shape[0] - 1)
+            s1 = (1 - hw) * c[s1i, hi] + hw * c[s1i, min(hi + 1,
+                                                         c.shape[1] - 1)]
+            return (1 - sw) * s0 + sw * s1
+
+        return Blend(self.a), Blend(self.b)
+
+    def Save(self, path) -> None:
+        WriteNpzAtomic(path, a=self.a, b=self.b, speeds=self.speeds,
+                       step_heights=self.step_heights,
+                       period=np.array(self.period),
+                       duty_factor=np.array(self.duty_factor),
+                       gait=np.array(self.gait),
+                       design_json=np.array(json.dumps(self.design)))
+
+    @classmethod
+    def Load(cls, path) -> "KLibrary":
+        data = ReadNpz(path, what="k-library file",
+                       required=("a", "b", "speeds", "step_heights",
+                                 "period", "duty_factor", "gait"))
+        try:
+            return cls(gait=str(data["gait"]), period=float(data["period"]),
+                       duty_factor=float(data["duty_factor"]),
+                       speeds=data["speeds"],
+                       step_heights=data["step_heights"],
+                       a=data["a"], b=data["b"],
+                       design=json.loads(str(data.get("design_json", "{}"))))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"k-library file {path} is corrupt: {e}") \
+                from None
+
+
+def _Bracket(grid, value, name, gait):
+    lo, hi = float(grid[0]), float(grid[-1])
+    if not np.isfinite(value) or value < lo - 1e-9 or value > hi + 1e-9:
+        raise ValueError(f"{name} = {value} is outside the {gait} k-library "
+                         f"range [{lo:g}, {hi:g}]")
+    if len(grid) == 1:
+        return 0, 0.0
+    i = int(np.clip(np.searchsorted(grid, value, side="right") - 1, 0,
+                    len(grid) - 2))
+    w = (value - grid[i]) / (grid[i + 1] - grid[i])
+    return i, float(np.clip(w, 0.0, 1.0))
+
+
+def LibraryPath(gait: str) -> Path:
+    return ModelsDir() / "library" / f"{GetGait(gait).name}.npz"
+
+
+def BuildKLibrary(gait: str, period: float | None = None,
+                  speeds=None, step_heights=DEFAULT_STEP_HEIGHTS,
+                  design: LegMotionDesign | None = None,
+                  geometry: LegGeometry | None = None,
+                  num_harmonics: int = DEFAULT_NUM_HARMONICS,
+                  duty_factor: float | None = None) -> KLibrary:
+    """Runs the leg-motion design, IK and Fourier over the k grid."""
+    g = GetGait(gait)
+    motion = GAIT_MOTIONS[g.name]
+    period = motion.period if period is None else period
+    duty = motion.duty_factor if duty_factor is None else duty_factor
+    design = design or LegMotionDesign()
+    geometry = geometry or DEFAULT_LEG_GEOMETRY
+    speeds = np.asarray(DefaultSpeeds(g.name) if speeds is None else speeds,
+                        dtype=float)
+    heights = np.asarray(step_heights, dtype=float)
+    shape = (speeds.size, heights.size, 4, 4, num_harmonics + 1)
+    a = np.empty(shape)
+    b = np.empty(shape)
+    for i, v in enumerate(speeds):
+        for j, h in enumerate(heights):
+            a[i, j], b[i, j] = PatternCoefficients(
+                v, h, period, duty, design, geometry, num_harmonics)
+    return KLibrary(gait=g.name, period=period, duty_factor=duty,
+                    speeds=speeds, step_heights=heights, a=a, b=b,
+                    design=json.loads(json.dumps(dataclasses.asdict(design))))
+
+
+def LoadKLibrary(gait: str) -> KLibrary:
+    """The shipped library for ``gait``."""
+    return KLibrary.Load(LibraryPath(gait))
