@@ -1,5 +1,8 @@
 """The ``cpg-drake`` command line.
 
+    cpg-drake run [--scenario NAME]    simulate a scenario (default: trot on
+                                       flat ground at 1 m/s for 10 s)
+    cpg-drake scenarios                list the named scenarios
     cpg-drake perturb [--out DIR]      the §II-C experiment (Fig. 3)
     cpg-drake train --gait G [--out F] RTRL training of one gait network
     cpg-drake gaits                    Table I and the shipped networks
@@ -80,10 +83,11 @@ def _Train(args) -> int:
 
 def _Gaits(args) -> int:
     from cpg_drake.gaits import GAITS
+    from cpg_drake.klibrary import GAIT_MOTIONS
     from cpg_drake.networks import NetworkPath
 
     print(f"{'gait':6s} {'LF':>5s} {'RF':>5s} {'LH':>5s} {'RH':>5s}  "
-          f"duty  shipped network (|Floquet| nontrivial max)")
+          f"T(s)  duty  vmax  shipped network (|Floquet| nontrivial max)")
     for gait in GAITS.values():
         path = NetworkPath(gait.name)
         note = "-"
@@ -94,8 +98,81 @@ def _Gaits(args) -> int:
             note = f"{path.name} ({mult[1]:.3f})" if len(mult) > 1 else \
                 path.name
         offsets = " ".join(f"{o:5.2f}" for o in gait.phase_offsets)
-        print(f"{gait.name:6s} {offsets}  {gait.duty_factor:.2f}  {note}")
+        motion = GAIT_MOTIONS[gait.name]
+        print(f"{gait.name:6s} {offsets}  {motion.period:.2f}  "
+              f"{motion.duty_factor:.2f}  {motion.max_speed:.1f}  {note}")
     return 0
+
+
+def _LoadScenarioArgs(args):
+    from cpg_drake.scenarios import LoadScenario
+    if args.scenario and args.scenario_file:
+        raise CliError("use --scenario NAME or --scenario-file FILE "
+                       "--scenario-name NAME, not both")
+    if args.scenario_file and not args.scenario_name:
+        raise CliError("--scenario-file needs --scenario-name")
+    name = args.scenario or args.scenario_name
+    scenario = LoadScenario(args.scenario_file, name,
+                            args.scenario_text or "{}")
+    if getattr(args, "duration", None) is not None:
+        if not args.duration > 0:
+            raise CliError(f"--duration must be > 0 s, got {args.duration}")
+        scenario.duration_s = args.duration
+        from cpg_drake.scenarios import ValidateScenario
+        ValidateScenario(scenario)
+    return name or "default", scenario
+
+
+def _MakeMeshcat():
+    """Meshcat on localhost only (never on all interfaces)."""
+    from pydrake.geometry import Meshcat, MeshcatParams
+    params = MeshcatParams()
+    params.host = "localhost"
+    meshcat = Meshcat(params)
+    print(f"meshcat: {meshcat.web_url()}")
+    return meshcat
+
+
+def _Run(args) -> int:
+    from cpg_drake.run import RunScenario
+
+    name, scenario = _LoadScenarioArgs(args)
+    out = Path(args.out or f"out/{name}")
+    meshcat = _MakeMeshcat() if (args.meshcat or args.html) else None
+    result = RunScenario(scenario, out, name, meshcat=meshcat,
+                         html=args.html)
+    m = result.metrics
+    status = "success" if m["success"] else f"FAILED ({m['failure_reason']})"
+    print(f"{name}: {status}")
+    if m.get("max_abs_roll_deg") is not None:
+        print(f"  {m['sim_time_s']:.1f} s simulated in {m['wall_time_s']:.1f}"
+              f" s ({m['realtime_factor']:.2f}x real time); distance "
+              f"{m['distance_m']:.2f} m, mean speed {m['mean_speed_mps']:.3f}"
+              f" m/s (commanded {m['commanded_speed_mps']}), lateral drift "
+              f"{m['lateral_drift_m']:.2f} m, max |roll| "
+              f"{m['max_abs_roll_deg']:.1f} deg, max |pitch| "
+              f"{m['max_abs_pitch_deg']:.1f} deg")
+    print(f"  wrote {out}/metrics.json")
+    return 0 if m["success"] else EXIT_RUN_FAILED
+
+
+def _Scenarios(args) -> int:
+    from cpg_drake.scenarios import (DefaultScenariosFile, LoadScenario,
+                                     ScenarioNames)
+    path = args.scenario_file or DefaultScenariosFile()
+    for name in ScenarioNames(path):
+        scenario = LoadScenario(path, name)
+        print(f"{name:18s} {scenario.description}")
+    return 0
+
+
+def _AddScenarioArgs(p):
+    p.add_argument("--scenario", help="a named scenario (cpg-drake "
+                                      "scenarios lists them)")
+    p.add_argument("--scenario-file", help="a YAML file of named scenarios")
+    p.add_argument("--scenario-name", help="the scenario in --scenario-file")
+    p.add_argument("--scenario-text", help="YAML applied on top, e.g. "
+                                           "'{speed_mps: 0.8}'")
 
 
 def MakeParser() -> argparse.ArgumentParser:
@@ -104,6 +181,20 @@ def MakeParser() -> argparse.ArgumentParser:
         description="Tran et al. (2009) CPG and quadruped controller on "
                     "Drake.")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="simulate a scenario")
+    _AddScenarioArgs(p)
+    p.add_argument("--duration", type=float, help="override duration_s")
+    p.add_argument("--out", help="output directory (default out/<name>)")
+    p.add_argument("--meshcat", action="store_true",
+                   help="show the run in Meshcat (localhost)")
+    p.add_argument("--html", action="store_true",
+                   help="save a standalone Meshcat replay, replay.html")
+    p.set_defaults(func=_Run)
+
+    p = sub.add_parser("scenarios", help="list the named scenarios")
+    p.add_argument("--scenario-file")
+    p.set_defaults(func=_Scenarios)
 
     p = sub.add_parser("perturb", help="the §II-C perturbation experiment")
     p.add_argument("--out", default="out/perturb",

@@ -1,0 +1,326 @@
+"""The quadruped diagram: a MultibodyPlant loaded from URDF on a terrain,
+driven by four CpgUnits (one per actuated joint type) through the plant's
+desired-state input, with the sensor group and loggers.
+
+    plant ── state ──> body_state_sensor ──> loggers
+      │  └─ contact_results ─> foot_contact_sensor ──> loggers
+      └── desired_state <── MatrixGain <── Multiplexer <── cpg_{joint} ×4
+                                                         (reflex inputs)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.systems.controllers import PidController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput,
+                                        MatrixGain, Multiplexer,
+                                        TrajectorySource)
+from pydrake.trajectories import PiecewisePolynomial
+
+from cpg_drake.cpg_unit import CpgParams, CpgUnit
+from cpg_drake.gaits import NUM_LEGS, GetGait
+from cpg_drake.klibrary import KLibrary, LoadKLibrary
+from cpg_drake.leg_motion import LegMotionDesign
+from cpg_drake.networks import LoadGaitNetwork
+from cpg_drake.robot import (JOINT_TYPES, AddQuadruped, QuadrupedIndices,
+                             SetStandingState)
+from cpg_drake.sensors import BodyStateSensor, FootContactSensor
+from cpg_drake.terrain import AddTerrain
+
+
+@dataclasses.dataclass
+class CpgController:
+    """The four CpgUnits and what they need to change speed or gait.
+
+    Attributes:
+        units: CpgUnit per joint type, in JOINT_TYPES order.
+        desired_positions: The multiplexer whose output is the 16 commanded
+            joint angles then the 16 rates, [joint type, leg] layout.
+    """
+
+    units: list
+    desired: object
+    libraries: dict
+    networks: dict
+    step_height_m: float
+    network_kind: str
+    gait: str
+    speed_mps: float
+
+    def Coefficients(self, gait: str, speed: float, interpolate=True):
+        lib = self.Library(gait)
+        return lib.Coefficients(speed, self.step_height_m, interpolate)
+
+    def Library(self, gait: str) -> KLibrary:
+        if gait not in self.libraries:
+            self.libraries[gait] = LoadKLibrary(gait)
+        return self.libraries[gait]
+
+    def Network(self, gait: str, period: float):
+        if gait not in self.networks:
+            self.networks[gait] = LoadGaitNetwork(gait, self.network_kind,
+                                                  period)
+        return self.networks[gait]
+
+    def SetSpeed(self, root_context, speed: float,
+                 transition_s: float | None = None) -> None:
+        """Blends every unit to the k-library coefficients at ``speed``."""
+        a, b = self.Coefficients(self.gait, speed)
+        for k, unit in enumerate(self.units):
+            unit.SetFourierCoefficients(
+                unit.GetMyMutableContextFromRoot(root_context), a[k], b[k],
+                transition_s)
+        self.speed_mps = speed
+
+    def SetGait(self, root_context, gait: str, speed: float | None = None,
+                transition_s: float | None = None) -> None:
+        """Changes gait at run time: network, leg offsets, period and the
+        gait's leg-motion coefficients, all without a rebuild."""
+        g = GetGait(gait)
+        lib = self.Library(g.name)
+        speed = self.speed_mps if speed is None else speed
+        a, b = lib.Coefficients(speed, self.step_height_m)
+        network = self.Network(g.name, lib.period)
+        for k, unit in enumerate(self.units):
+            context = unit.GetMyMutableContextFromRoot(root_context)
+            unit.SetPeriod(context, lib.period, transition_s)
+            unit.SetGait(context, g, network=network,
+                         transition_s=transition_s)
+            unit.SetFourierCoefficients(context, a[k], b[k], transition_s)
+        self.gait = g.name
+        self.speed_mps = speed
+
+
+def MakeCpgParams(gait: str, speed: float, step_height: float,
+                  network_kind: str = "trained", regulation_gain: float = 2.0,
+                  reflex_gain_floor: float = 0.05, transition_s: float = 1.0,
+                  library: KLibrary | None = None, interpolate: bool = True,
+                  ) -> list[CpgParams]:
+    """CpgParams for the four joint types, from the k-library and the
+    shipped network of ``gait``."""
+    g = GetGait(gait)
+    lib = library or LoadKLibrary(g.name)
+    a, b = lib.Coefficients(speed, step_height, interpolate)
+    network = LoadGaitNetwork(g.name, network_kind, lib.period)
+    return [CpgParams(network=network, a=a[k], b=b[k], period=lib.period,
+                      phase_offsets=g.phase_offsets,
+                      regulation_gain=regulation_gain,
+                      reflex_gain_floor=reflex_gain_floor,
+                      transition_s=transition_s)
+            for k in range(len(JOINT_TYPES))]
+
+
+def AddCpgController(builder: DiagramBuilder, plant, indices:
+                     QuadrupedIndices, params: list[CpgParams],
+                     connect_zero_reflexes: bool = True,
+                     robot_config=None) -> list:
+    """Adds one CpgUnit per joint type and wires their outputs into the
+    plant's desired-state input port.
+
+    With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
+    commands go through a PidController to the actuation input instead.
+
+    Returns:
+        (units, desired_state_mux): the units, in JOINT_TYPES order, named
+        ``cpg_<joint type>``, and the Multiplexer whose output is the 32
+        commanded joint positions then velocities in [joint type, leg]
+        layout.
+    """
+    if len(params) != len(JOINT_TYPES):
+        raise ValueError(f"AddCpgController needs one CpgParams per joint "
+                         f"type {JOINT_TYPES}, got {len(params)}")
+    units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
+             for joint, p in zip(JOINT_TYPES, params)]
+    mux = builder.AddNamedSystem(
+        "cpg_desired_state", Multiplexer([NUM_LEGS] * (2 * len(units))))
+    for k, unit in enumerate(units):
+        builder.Connect(unit.get_position_output_port(),
+                        mux.get_input_port(k))
+        builder.Connect(unit.get_velocity_output_port(),
+                        mux.get_input_port(len(units) + k))
+    to_actuators = builder.AddNamedSystem(
+        "command_to_actuator_order", MatrixGain(indices.DesiredStateGain()))
+    builder.Connect(mux.get_output_port(), to_actuators.get_input_port())
+    if robot_config is None or robot_config.pd_controlled:
+        # SAP applies the actuators' PD gains implicitly, inside the solve.
+        builder.Connect(to_actuators.get_output_port(),
+                        plant.get_desired_state_input_port(indices.model))
+    else:
+        # Torque control (e.g. a continuous plant): the same PD law as an
+        # explicit PidController.
+        gains = [robot_config.Gains(joint) for _, joint in
+                 indices.actuator_order]
+        pid = builder.AddNamedSystem("joint_pd", PidController(
+            state_projection=indices.ActuatedStateSelector(),
+            kp=[g.kp for g in gains], ki=np.zeros(len(gains)),
+            kd=[g.kd for g in gains]))
+        builder.Connect(plant.get_state_output_port(),
+                        pid.get_input_port_estimated_state())
+        builder.Connect(to_actuators.get_output_port(),
+                        pid.get_input_port_desired_state())
+        builder.Connect(pid.get_output_port_control(),
+                        plant.get_actuation_input_port(indices.model))
+    if connect_zero_reflexes:
+        zero = builder.AddNamedSystem("zero_reflex",
+                                      ConstantVectorSource(np.zeros(4)))
+        for unit in units:
+            builder.Connect(zero.get_output_port(),
+                            unit.get_reflex_input_port())
+    return units, mux
+
+
+def PushProfile(pushes, indices: QuadrupedIndices, push_times,
+                duration: float):
+    """Generalized forces on the floating base for the pushes, as a
+    zero-order-hold trajectory of the plant's applied_generalized_force."""
+    nv = indices.num_velocities
+    breaks = [0.0]
+    values = [np.zeros(nv)]
+    for push, start in sorted(zip(pushes, push_times), key=lambda p: p[1]):
+        angle = np.radians(push.direction_deg)
+        force = np.zeros(nv)
+        # v of a floating base is [ω_WB; v_WB] in W: the entries conjugate
+        # to v_WB are the world-frame force at the body origin.
+        force[indices.base_v_index[3:6]] = push.force_N * np.array(
+            [np.cos(angle), np.sin(angle), 0.0])
+        breaks += [start, start + push.duration_s]
+        values += [force, np.zeros(nv)]
+    breaks.append(max(duration, breaks[-1]) + 1.0)
+    values.append(np.zeros(nv))
+    breaks = np.array(breaks)
+    keep = np.concatenate([[True], np.diff(breaks) > 1e-12])
+    return PiecewisePolynomial.ZeroOrderHold(
+        breaks[keep], np.array(values)[keep].T)
+
+
+def PushStartTimes(scenario, period: float, phase_offset: float):
+    """Start of each push: ``time_s``, or the first time after it at which
+    leg LF's gait phase equals ``gait_phase``."""
+    times = []
+    for push in scenario.pushes:
+        if push.gait_phase is None:
+            times.append(push.time_s)
+            continue
+        phase = (push.time_s / period + phase_offset) % 1.0
+        wait = (push.gait_phase - phase) % 1.0
+        times.append(push.time_s + wait * period)
+    return times
+
+
+@dataclasses.dataclass
+class QuadrupedDiagram:
+    """A built quadruped diagram and handles to its parts."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    indices: QuadrupedIndices
+    terrain: object
+    controller: CpgController
+    loggers: dict
+    design: LegMotionDesign
+    push_times: list
+    visualizer: object = None
+
+    def SetInitialState(self, root_context, scenario) -> None:
+        """The robot at rest in the CPG's first pose, feet on the ground."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        x0, y0 = scenario.initial.x_m, scenario.initial.y_m
+        ground = float(self.terrain.HeightAt(np.array([x0]),
+                                             np.array([y0]))[0])
+        SetStandingState(self.plant, plant_context,
+                         hip_height=self.design.hip_height_m, x=x0, y=y0,
+                         ground_z=ground, model=self.indices.model)
+        q = self.plant.GetPositions(plant_context).copy()
+        for k, unit in enumerate(self.controller.units):
+            context = unit.GetMyMutableContextFromRoot(root_context)
+            unit.SetInitialState(context, t=0.0)
+            q[self.indices.q_index[k]] = \
+                unit.get_position_output_port().Eval(context)
+        self.plant.SetPositions(plant_context, q)
+
+
+def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
+    """Builds the named diagram "quadruped" for a Scenario.
+
+    The CPG starts stepping in place (the speed-0 entry of the k-library);
+    ``RunScenario`` then ramps it to the commanded speed.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    plant.set_name("plant")
+    model = AddQuadruped(plant, scenario.robot)
+    terrain = AddTerrain(plant, scenario.terrain)
+    plant.Finalize()
+    indices = QuadrupedIndices.FromPlant(plant, model)
+
+    gait = GetGait(scenario.cpg.gait)
+    library = LoadKLibrary(gait.name)
+    params = MakeCpgParams(
+        gait.name, 0.0, scenario.cpg.step_height_m, scenario.cpg.network,
+        scenario.cpg.regulation_gain, scenario.cpg.reflex_gain_floor,
+        scenario.cpg.transition_s, library, scenario.cpg.interpolate_library)
+    units, mux = AddCpgController(builder, plant, indices, params,
+                                  robot_config=scenario.robot)
+    controller = CpgController(
+        units=units, desired=mux, libraries={gait.name: library},
+        networks={gait.name: params[0].network},
+        step_height_m=scenario.cpg.step_height_m,
+        network_kind=scenario.cpg.network, gait=gait.name, speed_mps=0.0)
+
+    body_sensor = builder.AddNamedSystem("body_state_sensor",
+                                         BodyStateSensor(indices))
+    builder.Connect(plant.get_state_output_port(),
+                    body_sensor.get_input_port())
+    foot_sensor = builder.AddNamedSystem("foot_contact_sensor",
+                                         FootContactSensor(indices))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    foot_sensor.get_input_port())
+
+    push_times = PushStartTimes(scenario, library.period,
+                                gait.phase_offsets[0])
+    if scenario.pushes:
+        pushes = builder.AddNamedSystem("pushes", TrajectorySource(
+            PushProfile(scenario.pushes, indices, push_times,
+                        scenario.duration_s)))
+        builder.Connect(pushes.get_output_port(),
+                        plant.get_applied_generalized_force_input_port())
+
+    dt = scenario.output.log_period_s
+    loggers = {
+        "body_pose_rpy": LogVectorOutput(
+            body_sensor.GetOutputPort("body_pose_rpy"), builder, dt),
+        "body_velocity": LogVectorOutput(
+            body_sensor.GetOutputPort("body_velocity"), builder, dt),
+        "joint_state": LogVectorOutput(
+            body_sensor.GetOutputPort("joint_state"), builder, dt),
+        "joint_command": LogVectorOutput(mux.get_output_port(), builder, dt),
+        "foot_forces": LogVectorOutput(
+            foot_sensor.GetOutputPort("foot_forces"), builder, dt),
+        "body_contact": LogVectorOutput(
+            foot_sensor.GetOutputPort("body_contact"), builder, dt),
+    }
+    for joint, unit in zip(JOINT_TYPES, units):
+        loggers[f"neurons_{joint}"] = LogVectorOutput(
+            unit.get_neurons_output_port(), builder, dt)
+    for name, logger in loggers.items():
+        logger.set_name(f"log_{name}")
+
+    visualizer = None
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph,
+                                                    meshcat)
+    diagram = builder.Build()
+    diagram.set_name("quadruped")
+    design = LegMotionDesign(**library.design) if library.design else \
+        LegMotionDesign()
+    return QuadrupedDiagram(
+        diagram=diagram, plant=plant, scene_graph=scene_graph,
+        indices=indices, terrain=terrain, controller=controller,
+        loggers=loggers, design=design, push_times=push_times,
+        visualizer=visualizer)

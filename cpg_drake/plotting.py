@@ -1,0 +1,60 @@
+"""Figures: the roll-pitch-yaw plots of the paper's Figs. 7-9."""
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _Pyplot():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def PlotRpy(t, rpy, path, title: str = "", pushes=(), commands=(),
+            x=None, terrain_height=None):
+    """Roll, pitch and yaw (degrees) against time, like Figs. 7-9.
+
+    Args:
+        t: Times (n,).
+        rpy: Roll, pitch, yaw in radians, (3, n).
+        pushes: (start, end) intervals to shade.
+        commands: (time, label) run-time changes to mark.
+        x, terrain_height: Optional forward position and the terrain height
+            under the body, (n,) each, drawn in a fourth panel.
+    """
+    plt = _Pyplot()
+    panels = 4 if x is not None else 3
+    fig, axes = plt.subplots(panels, 1, figsize=(9, 1.9 * panels + 0.6),
+                             sharex=True)
+    names = ("roll", "pitch", "yaw")
+    for ax, name, series in zip(axes, names, np.degrees(rpy)):
+        ax.plot(t, series, lw=1.0)
+        ax.set_ylabel(f"{name} (deg)")
+        ax.grid(alpha=0.3)
+    for ax in axes:
+        for start, end in pushes:
+            ax.axvspan(start, end, color="tab:red", alpha=0.25, lw=0)
+        for time, _ in commands:
+            ax.axvline(time, color="0.4", ls="--", lw=0.8)
+    if commands:
+        for time, label in commands:
+            axes[0].annotate(label, (time, 1.0), xycoords=("data",
+                                                          "axes fraction"),
+                             fontsize=7, va="bottom", ha="left")
+    if x is not None:
+        ax = axes[3]
+        ax.plot(t, x, lw=1.0, label="x (m)")
+        if terrain_height is not None:
+            ax.plot(t, terrain_height, lw=1.0, label="terrain z under "
+                                                      "body (m)")
+        ax.legend(fontsize=7, loc="upper left")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
