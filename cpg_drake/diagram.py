@@ -303,6 +303,9 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
             foot_sensor.GetOutputPort("foot_forces"), builder, dt),
         "body_contact": LogVectorOutput(
             foot_sensor.GetOutputPort("body_contact"), builder, dt),
+        # The full [q; v], for replays and videos.
+        "plant_state": LogVectorOutput(plant.get_state_output_port(),
+                                       builder, dt),
     }
     for joint, unit in zip(JOINT_TYPES, units):
         loggers[f"neurons_{joint}"] = LogVectorOutput(
