@@ -4,6 +4,8 @@
                                        flat ground at 1 m/s for 10 s)
     cpg-drake scenarios                list the named scenarios
     cpg-drake perturb [--out DIR]      the §II-C experiment (Fig. 3)
+    cpg-drake bench [--out FILE]       controller cost vs the physics floor
+    cpg-drake sweep SWEEP.yaml         a grid or random sample of runs
     cpg-drake train --gait G [--out F] RTRL training of one gait network
     cpg-drake gaits                    Table I and the shipped networks
 
@@ -40,9 +42,11 @@ def _Perturb(args) -> int:
     a, b = preset.KneeCoefficients()
     gait = GetGait(preset.gait)
     network = LoadGaitNetwork(gait.name, args.network, preset.period)
+    # A floor below the knee's |a_1| = 0.098 keeps Eq. 4 exact.
     params = CpgParams(network=network, a=a, b=b, period=preset.period,
                        phase_offsets=gait.phase_offsets,
-                       regulation_gain=args.regulation_gain)
+                       regulation_gain=args.regulation_gain,
+                       reflex_gain_floor=0.05)
     config = PerturbationConfig(impact_width_s=args.impact_width)
     metrics, runs = RunPerturbationExperiment(params, config)
     metrics["network"] = args.network
@@ -142,6 +146,16 @@ def _Run(args) -> int:
     result = RunScenario(scenario, out, name, meshcat=meshcat,
                          html=args.html)
     m = result.metrics
+    if args.video and result.logs is not None and result.logs["t"].size > 1:
+        from cpg_drake.io import WriteJsonAtomic
+        from cpg_drake.video import RenderVideo
+        video = RenderVideo(scenario, result.logs, args.video,
+                            fps=args.video_fps)
+        m["video"] = {k: v for k, v in video.items()
+                      if isinstance(v, (int, float, str))}
+        WriteJsonAtomic(out / "metrics.json", m)
+        print(f"  video: {args.video} ({video['frames']} frames, "
+              f"{video['file_size_bytes'] / 1e6:.1f} MB)")
     status = "success" if m["success"] else f"FAILED ({m['failure_reason']})"
     print(f"{name}: {status}")
     if m.get("max_abs_roll_deg") is not None:
@@ -163,6 +177,30 @@ def _Scenarios(args) -> int:
     for name in ScenarioNames(path):
         scenario = LoadScenario(path, name)
         print(f"{name:18s} {scenario.description}")
+    return 0
+
+
+def _Bench(args) -> int:
+    from cpg_drake.bench import RunBenchmark
+    from cpg_drake.io import WriteJsonAtomic
+
+    if args.repeats < 1 or args.duration <= 0:
+        raise CliError("--repeats must be >= 1 and --duration > 0")
+    result = RunBenchmark(args.scenario, args.duration, args.repeats,
+                          progress=lambda what, n: print(
+                              f"  {what} run {n + 1}/{args.repeats}",
+                              flush=True))
+    print(f"{args.scenario}, {args.duration} s simulated at "
+          f"{result['time_step_s'] * 1e3:g} ms, median of {args.repeats}:")
+    for name in ("full", "floor", "cpg"):
+        r = result[name]
+        print(f"  {name:6s} {r['realtime_factor']:6.2f}x real time "
+              f"({r['wall_per_sim_s'] * 1e3:.0f} ms per simulated s)")
+    print(f"  overhead ratio wall(full)/wall(floor) = "
+          f"{result['overhead_ratio']:.2f}")
+    if args.out:
+        WriteJsonAtomic(args.out, result)
+        print(f"  wrote {args.out}")
     return 0
 
 
@@ -190,7 +228,19 @@ def MakeParser() -> argparse.ArgumentParser:
                    help="show the run in Meshcat (localhost)")
     p.add_argument("--html", action="store_true",
                    help="save a standalone Meshcat replay, replay.html")
+    p.add_argument("--video", metavar="FILE",
+                   help="render the run offscreen (camera following the "
+                        "robot) to FILE.mp4 or FILE.gif")
+    p.add_argument("--video-fps", type=float, default=30.0)
     p.set_defaults(func=_Run)
+
+    p = sub.add_parser("bench", help="time the controller against the "
+                                     "physics floor")
+    p.add_argument("--scenario", default="rock_bars")
+    p.add_argument("--duration", type=float, default=4.0)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--out", help="write the figures as JSON here")
+    p.set_defaults(func=_Bench)
 
     p = sub.add_parser("scenarios", help="list the named scenarios")
     p.add_argument("--scenario-file")
@@ -220,6 +270,9 @@ def MakeParser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("gaits", help="list the gaits and shipped networks")
     p.set_defaults(func=_Gaits)
+
+    from cpg_drake.sweep import AddSweepParser
+    AddSweepParser(sub)
     return parser
 
 
