@@ -72,7 +72,7 @@ class CpgParams:
     period: float
     phase_offsets: tuple | None = None
     regulation_gain: float = 2.0
-    reflex_gain_floor: float = 0.05
+    reflex_gain_floor: float = 0.2
     transition_s: float = 1.0
 
     def __post_init__(self):
@@ -254,6 +254,7 @@ class CpgUnit(LeafSystem):
         - position
         - velocity
         - neurons
+        - phase
 
     Ports:
         reflex (4): reflex joint velocity per leg LF, RF, LH, RH (rad/s);
@@ -261,6 +262,8 @@ class CpgUnit(LeafSystem):
         position (4): commanded joint angle θ_i (rad) per leg.
         velocity (4): its time derivative θ̇_i (rad/s).
         neurons (8): the RNN state x, for logging.
+        phase (4): each leg's gait phase φ_1i / 2π in [0, 1); a leg is in
+            stance for phase < duty factor (touchdown at 0).
     """
 
     def __init__(self, params: CpgParams, name: str = "cpg_unit"):
@@ -272,22 +275,27 @@ class CpgUnit(LeafSystem):
         x0 = self._InitialState(params, 0.0)
         self.DeclareContinuousState(BasicVector(x0))
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
-        # θ and θ̇ come from one evaluation, cached until time, state,
-        # parameters or the reflex input change.
-        self._command_cache = self.DeclareCacheEntry(
-            description="joint_command",
+        # Derivatives, θ and θ̇ come from one evaluation, cached until time,
+        # state, parameters or the reflex input change.
+        self._num_states = x0.size
+        self._evaluation_cache = self.DeclareCacheEntry(
+            description="evaluation",
             value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros(2 * NUM_LEGS)),
-                calc=self._CalcCommand),
+                allocate=lambda: AbstractValue.Make(
+                    np.zeros(x0.size + 2 * NUM_LEGS)),
+                calc=self._CalcEvaluation),
             prerequisites_of_calc={self.all_sources_ticket()})
         self._position_port = self.DeclareVectorOutputPort(
             "position", NUM_LEGS, self._CalcPosition,
-            prerequisites_of_calc={self._command_cache.ticket()})
+            prerequisites_of_calc={self._evaluation_cache.ticket()})
         self._velocity_port = self.DeclareVectorOutputPort(
             "velocity", NUM_LEGS, self._CalcVelocity,
-            prerequisites_of_calc={self._command_cache.ticket()})
+            prerequisites_of_calc={self._evaluation_cache.ticket()})
         self._neurons_port = self.DeclareVectorOutputPort(
             "neurons", NUM_NEURONS, self._CalcNeurons,
+            prerequisites_of_calc={self.xc_ticket()})
+        self._phase_port = self.DeclareVectorOutputPort(
+            "phase", NUM_LEGS, self._CalcPhase,
             prerequisites_of_calc={self.xc_ticket()})
 
     # --- Port accessors (Drake style). ---
@@ -303,6 +311,9 @@ class CpgUnit(LeafSystem):
 
     def get_neurons_output_port(self):
         return self._neurons_port
+
+    def get_phase_output_port(self):
+        return self._phase_port
 
     # --- State layout. ---
 
@@ -423,38 +434,35 @@ class CpgUnit(LeafSystem):
                 f"{np.asarray(r).tolist()} at t = {t:.4f} s")
         return r
 
-    def _Dynamics(self, context, rt, t, z, inv_kappa):
-        """ẋ (Eq. 3 with Eq. 5 and the reflex) and ψ̇ = Ω."""
-        W, alpha, rates, omega = rt.Network(t)
-        x = z[:NUM_NEURONS]
-        psi = z[NUM_NEURONS:]
-        R = np.zeros(NUM_NEURONS)
-        R[:NUM_LEGS] = rt.regulation_gain * (np.cos(psi) - x[:NUM_LEGS])
-        xdot = rates * (-x + alpha * np.tanh(W @ x) + R)
-        xdot[:NUM_LEGS] += self._Reflex(context, t) * inv_kappa
-        _, doff = rt.offsets.At(t)
-        Omega = omega if doff is None else omega + 2.0 * np.pi * doff
-        return xdot, np.broadcast_to(Omega, (NUM_LEGS,))
-
     def DoCalcTimeDerivatives(self, context, derivatives):
-        rt = self._Runtime(context)
-        t = context.get_time()
-        z = context.get_continuous_state_vector().CopyToVector()
-        inv_kappa = rt.Coefficients(t)[4]
-        xdot, Omega = self._Dynamics(context, rt, t, z, inv_kappa)
         derivatives.get_mutable_vector().SetFromVector(
-            np.concatenate([xdot, Omega]))
+            self._evaluation_cache.Eval(context)[:self._num_states])
 
-    def _CalcCommand(self, context, value):
-        """θ (Eq. 4) and θ̇, one evaluation for both output ports."""
+    def _CalcEvaluation(self, context, value):
+        """[ẋ (8), ψ̇ (4), θ (4), θ̇ (4)] in one pass, cached: within a
+        simulator step the plant reads θ, θ̇ and the integrator asks for
+        ẋ, ψ̇ at the same time, state and input, so this runs once per step.
+        """
         rt = self._Runtime(context)
         t = context.get_time()
         z = context.get_continuous_state_vector().CopyToVector()
         a0, A, B, kappa, inv_kappa, dcoef = rt.Coefficients(t)
-        xdot, Omega = self._Dynamics(context, rt, t, z, inv_kappa)
-        phases = np.outer(z[NUM_NEURONS:], rt.harmonics)   # (4, N): nψ_i
+        W, alpha, rates, omega = rt.Network(t)
+        x = z[:NUM_NEURONS]
+        psi = z[NUM_NEURONS:]
+        phases = np.outer(psi, rt.harmonics)                 # (4, N): nψ_i
         C, S = np.cos(phases), np.sin(phases)
-        dev = z[:NUM_LEGS] - C[:, 0]
+        # Eq. 3 with the Eq. 5 regulation and the reflex on neurons 1..4.
+        R = np.zeros(NUM_NEURONS)
+        R[:NUM_LEGS] = rt.regulation_gain * (C[:, 0] - x[:NUM_LEGS])
+        xdot = rates * (-x + alpha * np.tanh(W @ x) + R)
+        xdot[:NUM_LEGS] += self._Reflex(context, t) * inv_kappa
+        # The oscillators' phase rate Ω = ω + 2π ḟ.
+        _, doff = rt.offsets.At(t)
+        Omega = (np.full(NUM_LEGS, omega) if doff is None
+                 else omega + 2.0 * np.pi * doff)
+        # Eq. 4 and its time derivative.
+        dev = x[:NUM_LEGS] - C[:, 0]
         theta = a0 + np.einsum("ij,ij->i", A, C) + \
             np.einsum("ij,ij->i", B, S) + kappa * dev
         nOmega = Omega[:, None] * rt.harmonics               # dφ_ni/dt
@@ -468,13 +476,22 @@ class CpgUnit(LeafSystem):
                 np.einsum("ij,ij->i", db[:, 1:], S)
             moving = np.abs(A[:, 0]) >= rt.reflex_gain_floor
             theta_dot = theta_dot + np.where(moving, da[:, 1], 0.0) * dev
-        value.set_value(np.concatenate([theta, theta_dot]))
+        value.set_value(np.concatenate([xdot, Omega, theta, theta_dot]))
 
     def _CalcPosition(self, context, output):
-        output.SetFromVector(self._command_cache.Eval(context)[:NUM_LEGS])
+        n = self._num_states
+        output.SetFromVector(
+            self._evaluation_cache.Eval(context)[n:n + NUM_LEGS])
 
     def _CalcVelocity(self, context, output):
-        output.SetFromVector(self._command_cache.Eval(context)[NUM_LEGS:])
+        n = self._num_states + NUM_LEGS
+        output.SetFromVector(
+            self._evaluation_cache.Eval(context)[n:n + NUM_LEGS])
+
+    def _CalcPhase(self, context, output):
+        psi = context.get_continuous_state_vector().CopyToVector()[
+            NUM_NEURONS:]
+        output.SetFromVector(np.mod(psi / (2.0 * np.pi), 1.0))
 
     def _CalcNeurons(self, context, output):
         output.SetFromVector(

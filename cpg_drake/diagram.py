@@ -1,11 +1,15 @@
 """The quadruped diagram: a MultibodyPlant loaded from URDF on a terrain,
 driven by four CpgUnits (one per actuated joint type) through the plant's
-desired-state input, with the sensor group and loggers.
+desired-state input, with the sensor group, the central controller (state
+analysis and the three reflexes, Figs. 4-5) and loggers.
 
-    plant ── state ──> body_state_sensor ──> loggers
-      │  └─ contact_results ─> foot_contact_sensor ──> loggers
+    plant ─ state ─> body_state_sensor ─┐
+      ├─ contact_results ─> foot_contact_sensor ─┤
+      ├─ generalized_acceleration ─> body_acceleration ─┤
+      │                                     state_analysis (rate_hz)
+      │                         rpy_balance, collision, body_balance reflexes
+      │                                    Adder ─> Demultiplexer
       └── desired_state <── MatrixGain <── Multiplexer <── cpg_{joint} ×4
-                                                         (reflex inputs)
 """
 
 from __future__ import annotations
@@ -16,7 +20,8 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput,
+from pydrake.systems.primitives import (Adder, ConstantVectorSource,
+                                        Demultiplexer, LogVectorOutput,
                                         MatrixGain, Multiplexer,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
@@ -28,18 +33,30 @@ from cpg_drake.leg_motion import LegMotionDesign
 from cpg_drake.networks import LoadGaitNetwork
 from cpg_drake.robot import (JOINT_TYPES, AddQuadruped, QuadrupedIndices,
                              SetStandingState)
+from cpg_drake.reflexes import (BodyBalanceReflex, CollisionReflex,
+                                RpyBalanceReflex)
 from cpg_drake.sensors import BodyStateSensor, FootContactSensor
+from cpg_drake.state_analysis import ReflexConfig, StateAnalysisObserver
 from cpg_drake.terrain import AddTerrain
+
+
+# Legs on each side, for steering (indices into LEGS = LF, RF, LH, RH).
+LEFT_LEGS = [0, 2]
+RIGHT_LEGS = [1, 3]
 
 
 @dataclasses.dataclass
 class CpgController:
     """The four CpgUnits and what they need to change speed or gait.
 
+    The k vector of §III-A is chosen per leg: a speed difference between
+    the sides (``Steer``) makes the robot turn, which is how the heading
+    controller holds the walking line.
+
     Attributes:
         units: CpgUnit per joint type, in JOINT_TYPES order.
-        desired_positions: The multiplexer whose output is the 16 commanded
-            joint angles then the 16 rates, [joint type, leg] layout.
+        desired: The multiplexer whose output is the 16 commanded joint
+            angles then the 16 rates, [joint type, leg] layout.
     """
 
     units: list
@@ -50,10 +67,7 @@ class CpgController:
     network_kind: str
     gait: str
     speed_mps: float
-
-    def Coefficients(self, gait: str, speed: float, interpolate=True):
-        lib = self.Library(gait)
-        return lib.Coefficients(speed, self.step_height_m, interpolate)
+    speed_difference_mps: float = 0.0
 
     def Library(self, gait: str) -> KLibrary:
         if gait not in self.libraries:
@@ -66,15 +80,45 @@ class CpgController:
                                                   period)
         return self.networks[gait]
 
-    def SetSpeed(self, root_context, speed: float,
-                 transition_s: float | None = None) -> None:
-        """Blends every unit to the k-library coefficients at ``speed``."""
-        a, b = self.Coefficients(self.gait, speed)
+    def Coefficients(self):
+        """(a, b), each (4 joint types, 4 legs, N+1), for the current gait,
+        speed and side speed difference (right minus left)."""
+        lib = self.Library(self.gait)
+        lo, hi = lib.speed_range
+        half = 0.5 * self.speed_difference_mps
+        a, b = lib.Coefficients(self.speed_mps, self.step_height_m)
+        if half != 0.0:
+            a, b = a.copy(), b.copy()
+            for legs, v in ((LEFT_LEGS, self.speed_mps - half),
+                            (RIGHT_LEGS, self.speed_mps + half)):
+                a_s, b_s = lib.Coefficients(float(np.clip(v, lo, hi)),
+                                            self.step_height_m)
+                a[:, legs], b[:, legs] = a_s[:, legs], b_s[:, legs]
+        return a, b
+
+    def _Apply(self, root_context, transition_s):
+        a, b = self.Coefficients()
         for k, unit in enumerate(self.units):
             unit.SetFourierCoefficients(
                 unit.GetMyMutableContextFromRoot(root_context), a[k], b[k],
                 transition_s)
+
+    def SetSpeed(self, root_context, speed: float,
+                 transition_s: float | None = None) -> None:
+        """Blends every unit to the k-library coefficients at ``speed``."""
+        lo, hi = self.Library(self.gait).speed_range
+        if not lo <= speed <= hi:
+            raise ValueError(f"speed {speed} m/s is outside the {self.gait} "
+                             f"k-library range [{lo:g}, {hi:g}]")
         self.speed_mps = speed
+        self._Apply(root_context, transition_s)
+
+    def Steer(self, root_context, speed_difference: float,
+              transition_s: float | None = None) -> None:
+        """Runs the right legs ``speed_difference`` m/s faster than the left
+        ones (positive turns left)."""
+        self.speed_difference_mps = float(speed_difference)
+        self._Apply(root_context, transition_s)
 
     def SetGait(self, root_context, gait: str, speed: float | None = None,
                 transition_s: float | None = None) -> None:
@@ -82,22 +126,20 @@ class CpgController:
         gait's leg-motion coefficients, all without a rebuild."""
         g = GetGait(gait)
         lib = self.Library(g.name)
-        speed = self.speed_mps if speed is None else speed
-        a, b = lib.Coefficients(speed, self.step_height_m)
+        self.gait = g.name
+        self.speed_mps = self.speed_mps if speed is None else speed
         network = self.Network(g.name, lib.period)
-        for k, unit in enumerate(self.units):
+        for unit in self.units:
             context = unit.GetMyMutableContextFromRoot(root_context)
             unit.SetPeriod(context, lib.period, transition_s)
             unit.SetGait(context, g, network=network,
                          transition_s=transition_s)
-            unit.SetFourierCoefficients(context, a[k], b[k], transition_s)
-        self.gait = g.name
-        self.speed_mps = speed
+        self._Apply(root_context, transition_s)
 
 
 def MakeCpgParams(gait: str, speed: float, step_height: float,
                   network_kind: str = "trained", regulation_gain: float = 2.0,
-                  reflex_gain_floor: float = 0.05, transition_s: float = 1.0,
+                  reflex_gain_floor: float = 0.2, transition_s: float = 1.0,
                   library: KLibrary | None = None, interpolate: bool = True,
                   ) -> list[CpgParams]:
     """CpgParams for the four joint types, from the k-library and the
@@ -173,6 +215,69 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
     return units, mux
 
 
+@dataclasses.dataclass
+class ReflexController:
+    """The central controller's systems (Fig. 5)."""
+
+    observer: StateAnalysisObserver
+    reflexes: dict
+    total: object
+
+
+def AddReflexController(builder: DiagramBuilder, plant, indices:
+                        QuadrupedIndices, units: list, body_sensor,
+                        foot_sensor, config: ReflexConfig,
+                        duty_factor: float) -> ReflexController:
+    """Adds the state-analysis observer and the three reflex modules, and
+    connects their sum to every CpgUnit's ``reflex`` input.
+
+    The observer reads the sensors as a robot would: joint angles and
+    rates, body roll-pitch-yaw, body acceleration (from the plant's
+    generalized acceleration) and foot contact forces, plus the CPG's gait
+    phase.
+    """
+    observer = builder.AddNamedSystem(
+        "state_analysis", StateAnalysisObserver(config, duty_factor))
+    builder.Connect(body_sensor.GetOutputPort("joint_state"),
+                    observer.GetInputPort("joint_state"))
+    builder.Connect(body_sensor.GetOutputPort("body_pose_rpy"),
+                    observer.GetInputPort("body_pose_rpy"))
+    builder.Connect(body_sensor.GetOutputPort("body_velocity"),
+                    observer.GetInputPort("body_velocity"))
+    select = np.zeros((3, indices.num_velocities))
+    select[np.arange(3), indices.base_v_index[3:6]] = 1.0
+    accel = builder.AddNamedSystem("body_acceleration", MatrixGain(select))
+    builder.Connect(plant.get_generalized_acceleration_output_port(),
+                    accel.get_input_port())
+    builder.Connect(accel.get_output_port(),
+                    observer.GetInputPort("body_acceleration"))
+    builder.Connect(foot_sensor.GetOutputPort("foot_forces"),
+                    observer.GetInputPort("foot_forces"))
+    builder.Connect(units[0].get_phase_output_port(),
+                    observer.GetInputPort("gait_phase"))
+    reflexes = {
+        "rpy_balance": RpyBalanceReflex(config.rpy),
+        "collision": CollisionReflex(config.collision),
+        "body_balance": BodyBalanceReflex(config.body_balance),
+    }
+    total = builder.AddNamedSystem("reflex_sum",
+                                   Adder(len(reflexes), 4 * NUM_LEGS))
+    for n, (name, reflex) in enumerate(reflexes.items()):
+        builder.AddNamedSystem(f"{name}_reflex", reflex)
+        builder.Connect(observer.GetOutputPort("state_analysis"),
+                        reflex.GetInputPort("state_analysis"))
+        builder.Connect(reflex.GetOutputPort("reflex"),
+                        total.get_input_port(n))
+    split = builder.AddNamedSystem("reflex_per_joint_type",
+                                   Demultiplexer(4 * NUM_LEGS, NUM_LEGS))
+    builder.Connect(total.get_output_port(), split.get_input_port())
+    for k, unit in enumerate(units):
+        builder.Connect(split.get_output_port(k),
+                        unit.get_reflex_input_port())
+    return ReflexController(observer=observer, reflexes=reflexes,
+                            total=total)
+
+
 def PushProfile(pushes, indices: QuadrupedIndices, push_times,
                 duration: float):
     """Generalized forces on the floating base for the pushes, as a
@@ -224,6 +329,7 @@ class QuadrupedDiagram:
     loggers: dict
     design: LegMotionDesign
     push_times: list
+    reflex_controller: ReflexController = None
     visualizer: object = None
 
     def SetInitialState(self, root_context, scenario) -> None:
@@ -265,6 +371,7 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         scenario.cpg.regulation_gain, scenario.cpg.reflex_gain_floor,
         scenario.cpg.transition_s, library, scenario.cpg.interpolate_library)
     units, mux = AddCpgController(builder, plant, indices, params,
+                                  connect_zero_reflexes=False,
                                   robot_config=scenario.robot)
     controller = CpgController(
         units=units, desired=mux, libraries={gait.name: library},
@@ -280,6 +387,10 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
                                          FootContactSensor(indices))
     builder.Connect(plant.get_contact_results_output_port(),
                     foot_sensor.get_input_port())
+
+    reflex_controller = AddReflexController(
+        builder, plant, indices, units, body_sensor, foot_sensor,
+        scenario.reflexes, library.duty_factor)
 
     push_times = PushStartTimes(scenario, library.period,
                                 gait.phase_offsets[0])
@@ -303,6 +414,14 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
             foot_sensor.GetOutputPort("foot_forces"), builder, dt),
         "body_contact": LogVectorOutput(
             foot_sensor.GetOutputPort("body_contact"), builder, dt),
+        "active_reflexes": LogVectorOutput(
+            reflex_controller.observer.GetOutputPort("active_reflexes"),
+            builder, dt),
+        "reflex": LogVectorOutput(reflex_controller.total.get_output_port(),
+                                  builder, dt),
+        **{f"reflex_{name}": LogVectorOutput(
+            reflex.GetOutputPort("reflex"), builder, dt)
+           for name, reflex in reflex_controller.reflexes.items()},
         # The full [q; v], for replays and videos.
         "plant_state": LogVectorOutput(plant.get_state_output_port(),
                                        builder, dt),
@@ -326,4 +445,4 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         diagram=diagram, plant=plant, scene_graph=scene_graph,
         indices=indices, terrain=terrain, controller=controller,
         loggers=loggers, design=design, push_times=push_times,
-        visualizer=visualizer)
+        reflex_controller=reflex_controller, visualizer=visualizer)

@@ -9,7 +9,8 @@ u = 0:
   commanded speed v, from x_c + L/2 to x_c - L/2, L = v β T (the stroke);
 * swing, u in [β, 1): a quintic in x that leaves and lands with the ground's
   velocity -v (no scuffing at lift-off, no slip at touchdown) and a
-  sin²(π s) bump of the step height in z.
+  sin^p(π s) bump of the step height in z (p = ``lift_power``; p < 2 keeps
+  the foot higher for longer, which clears obstacles near touchdown).
 
 The k vector of the paper is (speed, step height) here; the period T and the
 duty factor β belong to the gait.
@@ -42,12 +43,14 @@ class LegMotionDesign:
             trot from drifting into a roll oscillation).
         slider_preload_m: Slider compression assumed in stance for the IK
             (≈ the static compression under a quarter to half the weight).
+        lift_power: p of the sin^p(π s) swing lift.
     """
 
     hip_height_m: float = 0.66
     foot_x_offsets_m: tuple = (0.0, 0.0, 0.0, 0.0)
     foot_y_offset_m: float = 0.05
     slider_preload_m: float = 0.01
+    lift_power: float = 2.0
 
     def __post_init__(self):
         if not (np.isfinite(self.hip_height_m) and self.hip_height_m > 0):
@@ -55,10 +58,14 @@ class LegMotionDesign:
                              f"{self.hip_height_m!r}")
         if len(self.foot_x_offsets_m) != NUM_LEGS:
             raise ValueError("foot_x_offsets_m needs one value per leg")
+        if not (np.isfinite(self.lift_power) and self.lift_power >= 1.0):
+            raise ValueError(f"lift_power must be >= 1, got "
+                             f"{self.lift_power!r}")
 
 
 def FootTrajectory(u, speed: float, step_height: float, period: float,
-                   duty_factor: float, x_center: float = 0.0):
+                   duty_factor: float, x_center: float = 0.0,
+                   lift_power: float = 2.0):
     """Foot position (x, z_lift) relative to the stance line, phase u.
 
     Returns:
@@ -83,7 +90,7 @@ def FootTrajectory(u, speed: float, step_height: float, period: float,
     h01 = 10 * s**3 - 15 * s**4 + 6 * s**5
     h11 = -4 * s**3 + 7 * s**4 - 3 * s**5
     x[~stance] = x_center + h00 * p0 + h10 * v_s + h01 * p1 + h11 * v_s
-    lift[~stance] = step_height * np.sin(np.pi * s) ** 2
+    lift[~stance] = step_height * np.sin(np.pi * s) ** lift_power
     return x, lift
 
 
@@ -92,7 +99,7 @@ def FootPositions(leg: int, u, speed: float, step_height: float,
                   design: LegMotionDesign, geometry: LegGeometry):
     """p_HF of ``leg`` along its trajectory, shape (len(u), 3)."""
     x, lift = FootTrajectory(u, speed, step_height, period, duty_factor,
-                             design.foot_x_offsets_m[leg])
+                             design.foot_x_offsets_m[leg], design.lift_power)
     side = 1.0 if LEGS[leg][0] == "L" else -1.0
     y = np.full_like(x, side * design.foot_y_offset_m)
     z = -design.hip_height_m + geometry.foot_radius + lift

@@ -18,6 +18,7 @@ from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorStatus)
 from pydrake.systems.framework import EventStatus
 
+from cpg_drake.heading import HeadingController
 from cpg_drake.io import WriteJsonAtomic, WriteNpzAtomic, WriteTextAtomic
 
 
@@ -181,7 +182,9 @@ def _Criteria(scenario, metrics, completed):
         checks["lateral_drift"] = drift is not None and \
             drift <= c.max_lateral_drift_per_10m
     for n, rec in enumerate(metrics.get("roll_recovery_time_s", [])):
-        end = metrics["push_intervals_s"][n][1]
+        start, end = metrics["push_intervals_s"][n]
+        if start >= metrics["sim_time_s"]:
+            continue  # the run ended before this push: nothing to judge
         settled = metrics["sim_time_s"] >= end + c.push_recovery_time_s
         checks[f"push_{n}_roll_recovered"] = bool(
             rec is not None and settled and rec <= c.push_recovery_time_s)
@@ -215,19 +218,13 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         if built.visualizer is not None and html:
             built.visualizer.StartRecording()
         simulator.Initialize()
-        stops = sorted(scenario.commands, key=lambda c: c.time_s)
-        marks = [(c, c.time_s) for c in stops] + [(None,
-                                                   scenario.duration_s)]
+        heading = (HeadingController(scenario.heading, built,
+                                     scenario.initial.y_m)
+                   if scenario.heading.enabled else None)
+        commands = sorted(scenario.commands, key=lambda c: c.time_s)
         sim_start = time.perf_counter()
-        for command, stop in marks:
-            status = simulator.AdvanceTo(stop)
-            if status.reason() == \
-                    SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-                break
-            if command is not None:
-                _Apply(built, context, command, scenario)
-        else:
-            completed = True
+        completed = _Advance(simulator, context, built, scenario, commands,
+                             heading)
         metrics["sim_wall_time_s"] = time.perf_counter() - sim_start
         if monitor.reason:
             metrics["fell"] = monitor.reason.startswith("fell")
@@ -261,6 +258,28 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html)
     return RunResult(metrics=metrics, built=built, simulator=simulator,
                      logs=logs)
+
+
+def _Advance(simulator, context, built, scenario, commands, heading):
+    """Simulates to the end, stopping for the commands and the heading
+    controller's ticks. Returns False if the fall monitor stopped it."""
+    duration = scenario.duration_s
+    pending = list(commands)
+    next_heading = heading.period if heading is not None else np.inf
+    while True:
+        next_command = pending[0].time_s if pending else np.inf
+        stop = min(duration, next_command, next_heading)
+        status = simulator.AdvanceTo(stop)
+        if status.reason() == \
+                SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            return False
+        while pending and pending[0].time_s <= stop + 1e-12:
+            _Apply(built, context, pending.pop(0), scenario)
+        if heading is not None and next_heading <= stop + 1e-12:
+            heading.Update(context)
+            next_heading += heading.period
+        if stop >= duration - 1e-12:
+            return True
 
 
 def _Apply(built, context, command, scenario):

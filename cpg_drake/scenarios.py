@@ -17,6 +17,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from cpg_drake.gaits import GAITS
 from cpg_drake.resources import ModelsDir
 from cpg_drake.robot import RobotConfig
+from cpg_drake.state_analysis import ReflexConfig
 from cpg_drake.terrain import TerrainConfig
 
 
@@ -29,7 +30,10 @@ class CpgConfig:
         network: "trained" (shipped RTRL network) or "constructed".
         step_height_m: Swing height, the second entry of k.
         regulation_gain: c of Eq. 5.
-        reflex_gain_floor: Smallest neuron-to-output gain |κ| (rad).
+        reflex_gain_floor: Smallest neuron-to-output gain |κ| (rad). The
+            hip roll pattern is nearly constant (|a_1| < 0.01), so its κ is
+            the floor; 0.2 keeps a 0.3 rad reflex step within ~1.5 of the
+            neurons' unit cycle.
         transition_s: Blending time of run-time speed/gait changes.
         startup_s: The speed ramps from 0 to ``speed_mps`` over this time.
         interpolate_library: Bilinear interpolation between k-library
@@ -40,10 +44,31 @@ class CpgConfig:
     network: str = "trained"
     step_height_m: float = 0.08
     regulation_gain: float = 2.0
-    reflex_gain_floor: float = 0.05
+    reflex_gain_floor: float = 0.2
     transition_s: float = 1.0
     startup_s: float = 1.5
     interpolate_library: bool = True
+
+
+@dataclasses.dataclass
+class HeadingConfig:
+    """Heading control, beyond the paper: holds the walking line y = y0.
+
+    Every ``update_period_s`` the desired heading is
+    ψ_d = clip(-line_gain_per_m (y - y0), ±max_heading_deg) and the yaw
+    rate command ω = heading_gain_per_s (ψ_d - ψ); the legs of one side then
+    run Δv = ω w faster than the other (w = the feet's lateral spacing),
+    chosen from the k-library per leg (the paper's k vector, per leg).
+    """
+
+    enabled: bool = True
+    heading_gain_per_s: float = 1.5
+    line_gain_per_m: float = 0.5
+    max_heading_deg: float = 20.0
+    max_speed_difference_mps: float = 0.3
+    foot_spacing_m: float = 0.44
+    update_period_s: float = 0.1
+    transition_s: float = 0.2
 
 
 @dataclasses.dataclass
@@ -140,10 +165,12 @@ class Scenario:
     speed_mps: float = 1.0
     seed: int = 0
     cpg: CpgConfig = dataclasses.field(default_factory=CpgConfig)
+    heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
     commands: typing.List[CommandEvent] = dataclasses.field(
         default_factory=list)
     pushes: typing.List[PushEvent] = dataclasses.field(default_factory=list)
     terrain: TerrainConfig = dataclasses.field(default_factory=TerrainConfig)
+    reflexes: ReflexConfig = dataclasses.field(default_factory=ReflexConfig)
     robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
     initial: InitialConfig = dataclasses.field(default_factory=InitialConfig)
     fall: FallConfig = dataclasses.field(default_factory=FallConfig)
@@ -307,6 +334,15 @@ def ValidateScenario(s: Scenario) -> None:
            "fall.max_tilt_deg", "within (0, 90] deg", s.fall.max_tilt_deg)
     _Check(_Finite(s.fall.check_period_s) and s.fall.check_period_s > 0,
            "fall.check_period_s", "must be > 0 s", s.fall.check_period_s)
+    h = s.heading
+    for name in ("heading_gain_per_s", "line_gain_per_m", "max_heading_deg",
+                 "max_speed_difference_mps", "foot_spacing_m",
+                 "update_period_s"):
+        value = getattr(h, name)
+        _Check(_Finite(value) and value > 0, f"heading.{name}", "must be > 0",
+               value)
+    _Check(_Finite(h.transition_s) and h.transition_s >= 0,
+           "heading.transition_s", "must be >= 0", h.transition_s)
     _Check(_Finite(s.criteria.min_progress_ratio) and
            0 <= s.criteria.min_progress_ratio <= 2,
            "criteria.min_progress_ratio", "within [0, 2]",
@@ -323,5 +359,6 @@ def ValidateScenario(s: Scenario) -> None:
     try:
         s.robot.Validate()
         s.terrain.Validate()
+        s.reflexes.Validate()
     except ValueError as e:
         raise ValueError(str(e)) from None

@@ -76,3 +76,30 @@ continuous_check:
     max_step_size: 0.001
     accuracy: 0.001
     use_error_control: true
+
+# --- The paper's trials (§IV, Figs. 7-9) ---
+
+slope_12deg:
+  description: "Fig. 7: trot at 0.5 m/s up a 12 deg slope to a 2.3 m plateau and down again"
+  duration_s: 62.0
+  speed_mps: 0.5
+  cpg: {gait: trot, step_height_m: 0.10}
+  terrain: {kind: slope}
+  criteria: {min_progress_ratio: 0.8}
+
+push_2000N:
+  description: "Fig. 8: trot at 1 m/s, 2000 N on the left side of the body for 0.1 s (200 N s)"
+  duration_s: 10.0
+  speed_mps: 1.0
+  cpg: {gait: trot}
+  pushes:
+    - {time_s: 4.0, force_N: 2000.0, duration_s: 0.1, direction_deg: -90.0}
+  criteria: {min_progress_ratio: 0.8, push_recovery_roll_deg: 5.0, push_recovery_time_s: 3.0}
+
+rock_bars:
+  description: "Fig. 9: trot at 1 m/s over 12 m of randomly crossed rock bars (12 cm wide, 2-6 cm high)"
+  duration_s: 14.0
+  speed_mps: 1.0
+  cpg: {gait: trot, step_height_m: 0.10}
+  terrain: {kind: rock_bars}
+  criteria: {min_progress_ratio: 0.8}

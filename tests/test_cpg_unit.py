@@ -14,7 +14,9 @@ WALK = ConstructNetwork("walk", 1.0)
 
 
 def _KneeParams(**kwargs):
+    # |a_1| = 0.098 for the App. B knee: a floor below it keeps Eq. 4 exact.
     a, b = AppendixBPreset().KneeCoefficients()
+    kwargs.setdefault("reflex_gain_floor", 0.05)
     return CpgParams(network=TROT, a=a, b=b, period=1.0, **kwargs)
 
 
@@ -32,11 +34,14 @@ def test_ports():
     assert unit.get_reflex_input_port().size() == 4
     names = [unit.get_output_port(i).get_name()
              for i in range(unit.num_output_ports())]
-    assert names == ["position", "velocity", "neurons"]
+    assert names == ["position", "velocity", "neurons", "phase"]
     assert unit.get_position_output_port().size() == 4
     assert unit.get_velocity_output_port().size() == 4
     assert unit.get_neurons_output_port().size() == 8
     context = unit.CreateDefaultContext()
+    # Trot: LF and RH touch down at t = 0, RF and LH half a period later.
+    np.testing.assert_allclose(unit.get_phase_output_port().Eval(context),
+                               [0.0, 0.5, 0.5, 0.0])
     assert context.num_continuous_states() == 8 + 4   # neurons, leg phases
 
 

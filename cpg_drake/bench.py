@@ -1,0 +1,170 @@
+"""``cpg-drake bench``: the controller's cost against the physics floor.
+
+On a scenario (default ``rock_bars``) with the full controller at its time
+step, three diagrams are timed, each a few times (medians are reported; the
+machine is shared and noisy, so the ratio is the figure that counts):
+
+1. **full**: the closed-loop diagram of ``cpg-drake run`` (plant, sensors,
+   state analysis, reflexes, four CpgUnits, loggers, heading control);
+2. **floor**: the same plant and terrain replaying the desired joint states
+   that (1) logged, through a ``TrajectorySource``, with no Python systems;
+3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero.
+
+Reported for each: wall time, real-time factor (simulated s per wall s)
+and wall time per simulated second; plus the overhead ratio
+wall(full) / wall(floor).
+"""
+
+import dataclasses
+import platform
+import statistics
+import time
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
+                                        TrajectorySource)
+from pydrake.trajectories import PiecewisePolynomial
+
+from cpg_drake.robot import AddQuadruped, QuadrupedIndices
+from cpg_drake.terrain import AddTerrain
+
+
+def MakeReplayDiagram(scenario, t, joint_command):
+    """The plant and terrain driven by a logged desired joint state.
+
+    Args:
+        t: Log times (n,).
+        joint_command: [q_cmd (16); v_cmd (16)] in command layout, (32, n).
+    """
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(scenario.plant_config, builder)
+    model = AddQuadruped(plant, scenario.robot)
+    AddTerrain(plant, scenario.terrain)
+    plant.Finalize()
+    indices = QuadrupedIndices.FromPlant(plant, model)
+    source = builder.AddNamedSystem("replay", TrajectorySource(
+        PiecewisePolynomial.FirstOrderHold(t, joint_command)))
+    gain = builder.AddNamedSystem("command_to_actuator_order",
+                                  MatrixGain(indices.DesiredStateGain()))
+    builder.Connect(source.get_output_port(), gain.get_input_port())
+    builder.Connect(gain.get_output_port(),
+                    plant.get_desired_state_input_port(model))
+    diagram = builder.Build()
+    diagram.set_name("replay")
+    return diagram, plant
+
+
+def MakeCpgOnlyDiagram(params):
+    """The four CpgUnits alone, reflex inputs at zero."""
+    from cpg_drake.cpg_unit import CpgUnit
+    from cpg_drake.robot import JOINT_TYPES
+    builder = DiagramBuilder()
+    zero = builder.AddNamedSystem("zero_reflex",
+                                  ConstantVectorSource(np.zeros(4)))
+    for joint, p in zip(JOINT_TYPES, params):
+        unit = builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
+        builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
+    diagram = builder.Build()
+    diagram.set_name("cpg_only")
+    return diagram
+
+
+def _TimeAdvance(diagram, scenario, duration, setup=None, pull=()):
+    """Wall time of AdvanceTo(duration) (the build and setup not timed).
+
+    ``pull`` lists output ports to evaluate every step (as the plant would
+    pull the CPG's outputs), for diagrams without a consumer.
+    """
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    if setup is not None:
+        setup(context)
+    if pull:
+        def Monitor(root_context):
+            for system, port in pull:
+                port.Eval(system.GetMyContextFromRoot(root_context))
+            from pydrake.systems.framework import EventStatus
+            return EventStatus.Succeeded()
+        simulator.set_monitor(Monitor)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return time.perf_counter() - start
+
+
+def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
+                 repeats: int = 3, progress=None) -> dict:
+    """Times the three diagrams; returns the medians and every sample."""
+    from cpg_drake.diagram import MakeCpgParams
+    from cpg_drake.run import RunScenario
+    from cpg_drake.scenarios import LoadScenario
+
+    scenario = LoadScenario(None, scenario_name)
+    scenario.duration_s = duration
+    scenario.output.log_period_s = scenario.plant_config.time_step or 1e-3
+    scenario.output.plot = False
+    samples = {"full": [], "floor": [], "cpg": []}
+    logs = None
+    for n in range(repeats):
+        result = RunScenario(scenario)
+        if result.metrics["failure_reason"] and not \
+                result.metrics["failure_reason"].startswith("criteria"):
+            raise RuntimeError(f"benchmark run failed: "
+                               f"{result.metrics['failure_reason']}")
+        samples["full"].append(result.metrics["sim_wall_time_s"])
+        logs = result.logs
+        if progress:
+            progress("full", n)
+    t, command = logs["t"], logs["joint_command"]
+    for n in range(repeats):
+        diagram, plant = MakeReplayDiagram(scenario, t, command)
+        built_q0 = logs["plant_state"][:plant.num_positions(), 0]
+
+        def Setup(context, plant=plant, q0=built_q0):
+            plant.SetPositions(plant.GetMyMutableContextFromRoot(context),
+                               q0)
+        samples["floor"].append(_TimeAdvance(diagram, scenario, duration,
+                                             Setup))
+        if progress:
+            progress("floor", n)
+    params = MakeCpgParams(scenario.cpg.gait, scenario.speed_mps,
+                           scenario.cpg.step_height_m, scenario.cpg.network,
+                           scenario.cpg.regulation_gain,
+                           scenario.cpg.reflex_gain_floor)
+    for n in range(repeats):
+        diagram = MakeCpgOnlyDiagram(params)
+        units = [diagram.GetSubsystemByName(f"cpg_{j}") for j in
+                 ("hip_roll", "hip_pitch", "knee", "ankle")]
+        pull = [(u, u.get_position_output_port()) for u in units]
+        samples["cpg"].append(_TimeAdvance(diagram, scenario, duration,
+                                           pull=pull))
+        if progress:
+            progress("cpg", n)
+    results = {}
+    for name, walls in samples.items():
+        median = statistics.median(walls)
+        results[name] = {
+            "median_wall_s": median,
+            "realtime_factor": duration / median,
+            "wall_per_sim_s": median / duration,
+            "samples_wall_s": walls,
+        }
+    return {
+        "scenario": scenario_name,
+        "sim_duration_s": duration,
+        "repeats": repeats,
+        "time_step_s": scenario.plant_config.time_step,
+        "integration_scheme": scenario.simulator_config.integration_scheme,
+        "observer_rate_hz": scenario.reflexes.rate_hz,
+        "overhead_ratio": (results["full"]["median_wall_s"] /
+                           results["floor"]["median_wall_s"]),
+        "targets": {"overhead_ratio_max": 1.25,
+                    "full_realtime_factor_min": 3.0},
+        "machine": {"python": platform.python_version(),
+                    "processor": platform.processor() or platform.machine()},
+        **results,
+    }

@@ -1,0 +1,162 @@
+"""The three reflex modules of §III-C..E, each a Drake LeafSystem.
+
+Each turns the observer's ``StateAnalysis`` into a desired foot velocity
+per leg (in the body frame B), maps it through the leg's inverse Jacobian
+J⁻¹ to joint angular velocities, and outputs all 16 in the [joint type,
+leg] command layout; their sum feeds the CpgUnits' ``reflex`` inputs.
+
+How a reflex velocity becomes motion: a CpgUnit turns a reflex r into a
+neuron input that holds the commanded angle about r/λ away from the
+pattern, λ = τ(1 + c) (``CpgUnit.ReflexTimeConstant``, ≈ 20 ms for the
+trot). The equations' "velocity over T_reflex" therefore commands a
+displacement (d/T_reflex)/λ; with T_reflex ≈ 1/λ, the displacement d the
+equations ask for.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from cpg_drake.gaits import NUM_LEGS
+from cpg_drake.state_analysis import (BodyBalanceConfig, CollisionConfig,
+                                      InitialAnalysis, RpyBalanceConfig,
+                                      StateAnalysis)
+
+
+def CapSpeed(v, max_speed):
+    """Scales each row of v (foot velocities) down to at most max_speed."""
+    speed = np.linalg.norm(v, axis=1, keepdims=True)
+    return v * np.minimum(1.0, max_speed / np.maximum(speed, 1e-12))
+
+
+def JointRates(analysis: StateAnalysis, v_foot_B) -> np.ndarray:
+    """J⁻¹ v per leg, in the [joint type, leg] layout flattened (16,)."""
+    v = np.asarray(v_foot_B, dtype=float)
+    rates = np.einsum("ijk,ik->ji", analysis.J_inv, v)   # (4 joints, 4 legs)
+    return rates.reshape(-1)
+
+
+class _ReflexModule(LeafSystem):
+    """Shared ports: ``state_analysis`` in, ``reflex`` (16) out."""
+
+    def __init__(self, config):
+        super().__init__()
+        self._config = config
+        self._analysis_port = self.DeclareAbstractInputPort(
+            "state_analysis", AbstractValue.Make(InitialAnalysis()))
+        self.DeclareVectorOutputPort(
+            "reflex", 4 * NUM_LEGS, self._CalcReflex,
+            prerequisites_of_calc={self._analysis_port.ticket()})
+
+    @property
+    def config(self):
+        return self._config
+
+    def FootVelocities(self, analysis: StateAnalysis) -> np.ndarray:
+        """Desired foot velocity of each leg in B, (4, 3)."""
+        raise NotImplementedError
+
+    def Reflex(self, analysis: StateAnalysis) -> np.ndarray:
+        """The module's output for one analysis (16,)."""
+        if not self._config.enabled:
+            return np.zeros(4 * NUM_LEGS)
+        return JointRates(analysis, self.FootVelocities(analysis))
+
+    def _CalcReflex(self, context, output):
+        output.SetFromVector(self.Reflex(self._analysis_port.Eval(context)))
+
+
+class RpyBalanceReflex(_ReflexModule):
+    """Eq. 6, roll-pitch-yaw balance:
+
+        r_i = -k_rpy J_i⁻¹ Rᵀ (R_desired - R_real) p_i / T_reflex.
+
+    (R_desired - R_real) p_i is how far shoulder i is from where the
+    desired attitude puts it (in W); the foot moves the opposite way
+    relative to the body (in B, hence Rᵀ), which moves the shoulder there.
+    With ``correct_yaw`` the heading error is included too. Foot speeds are
+    capped at ``max_foot_speed_mps``.
+
+    .. pydrake_system::
+
+        name: RpyBalanceReflex
+        input_ports:
+        - state_analysis
+        output_ports:
+        - reflex
+    """
+
+    def __init__(self, config: RpyBalanceConfig):
+        super().__init__(config)
+
+    def FootVelocities(self, analysis):
+        if not analysis.rpy_active:
+            return np.zeros((NUM_LEGS, 3))
+        c = self._config
+        shoulder_W = (analysis.R_desired - analysis.R_WB) @ analysis.p_BH.T
+        v = -c.k_rpy * (analysis.R_WB.T @ shoulder_W).T / c.reflex_time_s
+        return CapSpeed(v, c.max_foot_speed_mps)
+
+
+class CollisionReflex(_ReflexModule):
+    """Eq. 7, collision reflex, per leg while its collision is active:
+
+        r_i = J_i⁻¹ F_contact / (k_vs T_reflex)
+
+    or, with ``constant_speed_mps`` v, r_i = J_i⁻¹ v F̂ (the paper's variant
+    for noisy force readings). The foot moves along the reaction force,
+    e.g. up and back off the edge of a rock bar. Foot speeds are capped at
+    ``max_foot_speed_mps``.
+
+    .. pydrake_system::
+
+        name: CollisionReflex
+        input_ports:
+        - state_analysis
+        output_ports:
+        - reflex
+    """
+
+    def __init__(self, config: CollisionConfig):
+        super().__init__(config)
+
+    def FootVelocities(self, analysis):
+        c = self._config
+        f = analysis.collision_force_B * analysis.collision_active[:, None]
+        if c.constant_speed_mps is not None:
+            norm = np.linalg.norm(f, axis=1, keepdims=True)
+            v = c.constant_speed_mps * np.divide(
+                f, norm, out=np.zeros_like(f), where=norm > 0)
+        else:
+            v = f / (c.k_vs * c.reflex_time_s)
+        return CapSpeed(v, c.max_foot_speed_mps)
+
+
+class BodyBalanceReflex(_ReflexModule):
+    """Eq. 8, body balance: a lateral step,
+
+        r_i = k_body J_i⁻¹ Δy_i / T_reflex,
+
+    with the step Δy_i of each leg (along the world's lateral axis, in B
+    through Rᵀ) chosen by the observer: half the robot width in the paper's
+    "fixed" mode, or the capture-point offset of the lateral speed in the
+    "capture" mode (see ``BodyBalanceConfig``).
+
+    .. pydrake_system::
+
+        name: BodyBalanceReflex
+        input_ports:
+        - state_analysis
+        output_ports:
+        - reflex
+    """
+
+    def __init__(self, config: BodyBalanceConfig):
+        super().__init__(config)
+
+    def FootVelocities(self, analysis):
+        if not analysis.body_balance_active:
+            return np.zeros((NUM_LEGS, 3))
+        steps_W = np.zeros((NUM_LEGS, 3))
+        steps_W[:, 1] = analysis.body_balance_offsets
+        return steps_W @ analysis.R_WB / self._config.reflex_time_s

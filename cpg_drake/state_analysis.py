@@ -1,0 +1,462 @@
+"""The state-analysis module of §III-B, a Drake LeafSystem.
+
+It monitors the sensors (joint angles and rates, foot contact forces, body
+roll-pitch-yaw and acceleration), compares them with thresholds, decides
+which reflex is active, and does the shared kinematics (foot positions, leg
+Jacobians and their inverses) that the reflexes use. Like a robot's
+observer it runs at a fixed controller rate: a periodic unrestricted update
+writes a ``StateAnalysis`` into its abstract state, and the output port
+reports that state, so the reflexes downstream are recomputed at the
+controller rate, not at every integrator stage.
+"""
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from cpg_drake.gaits import NUM_LEGS
+from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, FootPosition,
+                                  InverseJacobian, LegGeometry)
+from cpg_drake.gaits import LEGS
+
+
+@dataclasses.dataclass
+class RpyBalanceConfig:
+    """Eq. 6: r = -k_rpy J⁻¹ Rᵀ (R_desired - R_real) p_i / T_reflex.
+
+    Active while the attitude error is above the deadband and below
+    ``max_error_deg`` (the paper: "changes of RPY angles in small range");
+    larger roll is the body balance module's. ``correct_yaw`` includes the
+    heading in R_desired (desired yaw 0); it is off by default because a
+    position reflex can only turn the stance feet once (it undoes the turn
+    as the error shrinks), so it adds large foot offsets without holding
+    the heading.
+    """
+
+    enabled: bool = True
+    k_rpy: float = 3.0
+    correct_yaw: bool = False
+    reflex_time_s: float = 0.02
+    max_foot_speed_mps: float = 10.0
+    deadband_deg: float = 0.3
+    max_error_deg: float = 25.0
+
+
+@dataclasses.dataclass
+class CollisionConfig:
+    """Eq. 7: r = J⁻¹ F_contact / (k_vs T_reflex), per leg.
+
+    Triggered when a foot in mid-swing meets a contact force above
+    ``force_threshold_N`` (a sudden collision, e.g. with a rock bar), and
+    held for ``hold_s``. Mid-swing excludes the first ``liftoff_margin`` and
+    the last ``touchdown_margin`` of the swing (fractions of the swing):
+    real feet leave and land a little off the planned phase. With ``constant_speed_mps`` set, the paper's
+    variant for noisy force readings is used: r = J⁻¹ v F̂ with the constant
+    speed v along the force direction F̂.
+    """
+
+    enabled: bool = True
+    k_vs: float = 3000.0
+    reflex_time_s: float = 0.05
+    force_threshold_N: float = 40.0
+    hold_s: float = 0.08
+    liftoff_margin: float = 0.2
+    touchdown_margin: float = 0.25
+    constant_speed_mps: typing.Optional[float] = None
+    max_foot_speed_mps: float = 3.0
+
+
+@dataclasses.dataclass
+class BodyBalanceConfig:
+    """Eq. 8: r_i = k_body J_i⁻¹ Δy_i / T_reflex, a lateral step.
+
+    Triggered by a large roll (or pitch), a sudden lateral acceleration or
+    a lateral speed above ``lateral_speed_threshold_mps``; the feet step the
+    way the body moves (k_body = ±1, against the roll).
+
+    ``mode``:
+      * "fixed": the paper's step, Δy = ``delta_y_m`` (half the robot
+        width), held for ``hold_s``.
+      * "capture" (default): Δy = ``capture_gain`` v_y sqrt(h/g), the
+        capture-point offset of the lateral speed v_y (capped at
+        ``delta_y_m``), updated every tick while active, and released once
+        |v_y| < ``release_speed_mps`` and the roll is back under its
+        threshold (after at least ``hold_s``). The fixed step, held after
+        the lateral motion has been stopped, tips the body the other way.
+
+    A leg takes its step only while it swings and keeps it through its next
+    stance (``swing_legs_only``): moving a planted foot sideways pushes the
+    ground at foot level, below the center of mass, which rolls the body the
+    same way as the push does. The step is released linearly over
+    ``release_s``.
+    """
+
+    enabled: bool = True
+    mode: str = "capture"
+    delta_y_m: float = 0.20
+    capture_gain: float = 1.0
+    com_height_m: float = 0.62
+    reflex_time_s: float = 0.02
+    roll_threshold_deg: float = 15.0
+    pitch_threshold_deg: float = 30.0
+    lateral_accel_threshold_mps2: float = 7.0
+    lateral_speed_threshold_mps: float = 0.8
+    accel_filter_s: float = 0.04
+    hold_s: float = 0.5
+    release_speed_mps: float = 0.2
+    max_active_s: float = 3.0
+    release_s: float = 0.4
+    swing_legs_only: bool = True
+
+
+@dataclasses.dataclass
+class ReflexConfig:
+    """The central controller of Figs. 4-5: observer rate and the three
+    reflex modules (each can be switched off)."""
+
+    rate_hz: float = 200.0
+    jacobian_damping: float = 0.05
+    rpy: RpyBalanceConfig = dataclasses.field(
+        default_factory=RpyBalanceConfig)
+    collision: CollisionConfig = dataclasses.field(
+        default_factory=CollisionConfig)
+    body_balance: BodyBalanceConfig = dataclasses.field(
+        default_factory=BodyBalanceConfig)
+
+    def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        def Check(ok, name, text, value):
+            if not ok:
+                raise ValueError(f"reflexes.{name} = {value!r} is out of "
+                                 f"range: {text}")
+
+        def Positive(name, value):
+            Check(isinstance(value, (int, float)) and math.isfinite(value)
+                  and value > 0, name, "must be > 0", value)
+
+        Check(isinstance(self.rate_hz, (int, float)) and
+              math.isfinite(self.rate_hz) and 10 <= self.rate_hz <= 5000,
+              "rate_hz", "within [10, 5000] Hz", self.rate_hz)
+        Check(math.isfinite(self.jacobian_damping) and
+              self.jacobian_damping >= 0, "jacobian_damping", "must be >= 0",
+              self.jacobian_damping)
+        Positive("rpy.k_rpy", self.rpy.k_rpy)
+        Positive("rpy.reflex_time_s", self.rpy.reflex_time_s)
+        Positive("rpy.max_error_deg", self.rpy.max_error_deg)
+        Positive("rpy.max_foot_speed_mps", self.rpy.max_foot_speed_mps)
+        Check(0 <= self.rpy.deadband_deg < self.rpy.max_error_deg,
+              "rpy.deadband_deg", "within [0, max_error_deg)",
+              self.rpy.deadband_deg)
+        Positive("collision.k_vs", self.collision.k_vs)
+        Positive("collision.reflex_time_s", self.collision.reflex_time_s)
+        Positive("collision.force_threshold_N",
+                 self.collision.force_threshold_N)
+        Positive("collision.hold_s", self.collision.hold_s)
+        Check(0 <= self.collision.liftoff_margin and 0 <=
+              self.collision.touchdown_margin and
+              self.collision.liftoff_margin +
+              self.collision.touchdown_margin < 1,
+              "collision.liftoff_margin + touchdown_margin", "within [0, 1)",
+              (self.collision.liftoff_margin,
+               self.collision.touchdown_margin))
+        Positive("collision.max_foot_speed_mps",
+                 self.collision.max_foot_speed_mps)
+        if self.collision.constant_speed_mps is not None:
+            Positive("collision.constant_speed_mps",
+                     self.collision.constant_speed_mps)
+        b = self.body_balance
+        Check(b.mode in ("capture", "fixed"), "body_balance.mode",
+              "'capture' or 'fixed'", b.mode)
+        for name in ("delta_y_m", "capture_gain", "com_height_m",
+                     "reflex_time_s", "roll_threshold_deg",
+                     "pitch_threshold_deg", "lateral_accel_threshold_mps2",
+                     "lateral_speed_threshold_mps", "accel_filter_s",
+                     "hold_s", "release_speed_mps", "max_active_s"):
+            Positive(f"body_balance.{name}", getattr(b, name))
+        Check(math.isfinite(b.release_s) and b.release_s >= 0,
+              "body_balance.release_s", "must be >= 0", b.release_s)
+
+
+def RotationRpy(rpy) -> np.ndarray:
+    """R_WB = Rz(yaw) Ry(pitch) Rx(roll) (Drake's RollPitchYaw)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p),
+                              math.sin(p), math.cos(y), math.sin(y))
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr]])
+
+
+@dataclasses.dataclass(frozen=True)
+class StateAnalysis:
+    """What the observer reports at one controller tick.
+
+    Attributes (latches carried from tick to tick are private to the
+    observer):
+        time: Tick time (s).
+        rpy: Body roll, pitch, yaw (rad).
+        R_WB, R_desired: Real and desired body orientation.
+        p_BH: Shoulder (hip) positions in the body frame, (4, 3).
+        q: Joint angles, (4 joint types, 4 legs).
+        p_HF: Foot positions in the hip frames, (4, 3).
+        J_inv: Leg inverse Jacobians, (4 legs, 4 joints, 3): joint rates
+            of a leg for a foot velocity in B.
+        f_B: Contact force on each foot in the body frame, (4, 3).
+        in_swing: Legs in their swing phase, (4,) bool.
+        lateral_accel: Filtered lateral (world y) body acceleration, m/s².
+        rpy_active: The RPY balance module's activation.
+        collision_active: Per leg, the collision module's activation.
+        collision_force_B: The contact force (B) that triggered each leg's
+            collision reflex, held while it is active, (4, 3).
+        body_balance_active: The body balance module's activation.
+        body_balance_offsets: Each leg's lateral step Δy_i (world y, m).
+    """
+
+    time: float
+    rpy: np.ndarray
+    R_WB: np.ndarray
+    R_desired: np.ndarray
+    p_BH: np.ndarray
+    q: np.ndarray
+    p_HF: np.ndarray
+    J_inv: np.ndarray
+    f_B: np.ndarray
+    in_swing: np.ndarray
+    lateral_accel: float
+    rpy_active: bool
+    collision_active: np.ndarray
+    collision_force_B: np.ndarray
+    body_balance_active: bool
+    body_balance_offsets: np.ndarray
+    # Latches carried between ticks.
+    collision_until: np.ndarray
+    body_balance_sign: float
+    body_balance_start: float
+    body_balance_release_start: float
+    body_balance_release_from: np.ndarray
+
+    def ActiveReflexes(self) -> np.ndarray:
+        """[rpy, collision (any leg), body balance] as 0/1, for logging."""
+        return np.array([float(self.rpy_active),
+                         float(np.any(self.collision_active)),
+                         float(self.body_balance_active)])
+
+
+def InitialAnalysis(geometry: LegGeometry = DEFAULT_LEG_GEOMETRY):
+    zeros = np.zeros((NUM_LEGS, 3))
+    return StateAnalysis(
+        time=0.0, rpy=np.zeros(3), R_WB=np.eye(3), R_desired=np.eye(3),
+        p_BH=np.array(geometry.hip_positions, dtype=float),
+        q=np.zeros((4, NUM_LEGS)), p_HF=zeros, J_inv=np.zeros((NUM_LEGS, 4,
+                                                              3)),
+        f_B=zeros, in_swing=np.zeros(NUM_LEGS, dtype=bool),
+        lateral_accel=0.0, rpy_active=False,
+        collision_active=np.zeros(NUM_LEGS, dtype=bool),
+        collision_force_B=zeros, body_balance_active=False,
+        body_balance_offsets=np.zeros(NUM_LEGS),
+        collision_until=np.full(NUM_LEGS, -np.inf),
+        body_balance_sign=0.0, body_balance_start=-np.inf,
+        body_balance_release_start=np.inf,
+        body_balance_release_from=np.zeros(NUM_LEGS))
+
+
+class StateAnalysisObserver(LeafSystem):
+    """State analysis (§III-B) at a fixed controller rate.
+
+    .. pydrake_system::
+
+        name: StateAnalysisObserver
+        input_ports:
+        - joint_state
+        - body_pose_rpy
+        - body_velocity
+        - body_acceleration
+        - foot_forces
+        - gait_phase
+        output_ports:
+        - state_analysis
+        - active_reflexes
+
+    Ports:
+        joint_state (32): joint angles then rates, [joint type, leg] layout.
+        body_pose_rpy (6): p_WB and roll, pitch, yaw.
+        body_velocity (6): v_WB and ω_WB in W (a state estimator's output).
+        body_acceleration (3): body linear acceleration in W (m/s²).
+        foot_forces (12): contact force on each foot in W (N).
+        gait_phase (4): each leg's phase in [0, 1) (touchdown at 0).
+        state_analysis (abstract): the ``StateAnalysis`` of the last tick.
+        active_reflexes (3): [rpy, collision, body balance] activations.
+    """
+
+    def __init__(self, config: ReflexConfig, duty_factor: float,
+                 desired_yaw: float = 0.0,
+                 geometry: LegGeometry = DEFAULT_LEG_GEOMETRY):
+        super().__init__()
+        config.Validate()
+        self._config = config
+        self._duty = float(duty_factor)
+        self._desired_yaw = float(desired_yaw)
+        self._geometry = geometry
+        self._period = 1.0 / config.rate_hz
+        self._joint_port = self.DeclareVectorInputPort("joint_state", 32)
+        self._pose_port = self.DeclareVectorInputPort("body_pose_rpy", 6)
+        self._velocity_port = self.DeclareVectorInputPort("body_velocity", 6)
+        self._accel_port = self.DeclareVectorInputPort("body_acceleration",
+                                                       3)
+        self._force_port = self.DeclareVectorInputPort("foot_forces",
+                                                       3 * NUM_LEGS)
+        self._phase_port = self.DeclareVectorInputPort("gait_phase",
+                                                       NUM_LEGS)
+        self._state_index = self.DeclareAbstractState(
+            AbstractValue.Make(InitialAnalysis(geometry)))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=self._period, offset_sec=0.0, update=self._Update)
+        self.DeclareStateOutputPort("state_analysis", self._state_index)
+        self.DeclareVectorOutputPort(
+            "active_reflexes", 3,
+            lambda context, out: out.SetFromVector(
+                self._Analysis(context).ActiveReflexes()),
+            prerequisites_of_calc={self.abstract_state_ticket(
+                self._state_index)})
+
+    @property
+    def config(self) -> ReflexConfig:
+        return self._config
+
+    def _Analysis(self, context) -> StateAnalysis:
+        return context.get_abstract_state(self._state_index).get_value()
+
+    def Analyze(self, t, joint_state, pose, velocity, accel, forces, phase,
+                previous: StateAnalysis) -> StateAnalysis:
+        """One tick of the analysis (pure; also used by the tests)."""
+        c = self._config
+        g = self._geometry
+        q = np.asarray(joint_state[:16]).reshape(4, NUM_LEGS)
+        rpy = np.asarray(pose[3:6], dtype=float)
+        R = RotationRpy(rpy)
+        yaw_d = self._desired_yaw if c.rpy.correct_yaw else rpy[2]
+        R_d = RotationRpy((0.0, 0.0, yaw_d))
+        p_HF = np.empty((NUM_LEGS, 3))
+        J_inv = np.empty((NUM_LEGS, 4, 3))
+        for i, leg in enumerate(LEGS):
+            p_HF[i] = FootPosition(leg, q[:, i], 0.0, g)
+            J_inv[i] = InverseJacobian(leg, q[:, i], 0.0, g,
+                                       damping=c.jacobian_damping)
+        f_W = np.asarray(forces).reshape(NUM_LEGS, 3)
+        f_B = f_W @ R            # rows: Rᵀ f
+        phase = np.asarray(phase)
+        in_swing = phase >= self._duty
+        swing_fraction = (phase - self._duty) / (1.0 - self._duty)
+        mid_swing = in_swing & (
+            swing_fraction >= c.collision.liftoff_margin) & (
+            swing_fraction <= 1.0 - c.collision.touchdown_margin)
+        # First-order filter of the lateral acceleration (contact spikes).
+        dt = max(t - previous.time, 0.0)
+        alpha = dt / (dt + c.body_balance.accel_filter_s) if dt > 0 else 1.0
+        lateral = previous.lateral_accel + alpha * (float(accel[1]) -
+                                                    previous.lateral_accel)
+        # RPY balance: small attitude errors.
+        err = np.array([rpy[0], rpy[1], _WrapAngle(rpy[2] - yaw_d)])
+        err_max = math.degrees(np.max(np.abs(err)))
+        rpy_active = bool(c.rpy.enabled and c.rpy.deadband_deg < err_max
+                          < c.rpy.max_error_deg)
+        # Collision: a swing foot meets a force.
+        magnitude = np.linalg.norm(f_B, axis=1)
+        hit = c.collision.enabled & mid_swing & (
+            magnitude > c.collision.force_threshold_N)
+        collision_until = np.where(hit & (previous.collision_until < t),
+                                   t + c.collision.hold_s,
+                                   previous.collision_until)
+        collision_active = collision_until > t
+        collision_force = np.where(hit[:, None] & ~(previous.collision_until
+                                                    > t)[:, None],
+                                   f_B, previous.collision_force_B)
+        collision_force = np.where(collision_active[:, None],
+                                   collision_force, 0.0)
+        bb = self._BodyBalance(t, rpy, lateral, float(velocity[1]),
+                               in_swing, previous)
+        return StateAnalysis(
+            time=t, rpy=rpy, R_WB=R, R_desired=R_d,
+            p_BH=np.array(g.hip_positions, dtype=float), q=q, p_HF=p_HF,
+            J_inv=J_inv, f_B=f_B, in_swing=in_swing, lateral_accel=lateral,
+            rpy_active=rpy_active, collision_active=collision_active,
+            collision_force_B=collision_force,
+            collision_until=collision_until, **bb)
+
+    def _BodyBalance(self, t, rpy, lateral_accel, lateral_speed, in_swing,
+                     previous):
+        """The body balance module's activation and per-leg steps."""
+        b = self._config.body_balance
+        active = previous.body_balance_active
+        sign = previous.body_balance_sign
+        start = previous.body_balance_start
+        release_start = previous.body_balance_release_start
+        release_from = previous.body_balance_release_from
+        offsets = previous.body_balance_offsets.copy()
+        roll_deg = abs(math.degrees(rpy[0]))
+        accel_hit = abs(lateral_accel) > b.lateral_accel_threshold_mps2
+        speed_hit = abs(lateral_speed) > b.lateral_speed_threshold_mps
+        triggered = b.enabled and (
+            roll_deg > b.roll_threshold_deg or
+            abs(math.degrees(rpy[1])) > b.pitch_threshold_deg or
+            accel_hit or speed_hit)
+        releasing = release_start <= t
+        if triggered and (not active or releasing):
+            if not active:
+                start = t
+                if accel_hit:
+                    sign = math.copysign(1.0, lateral_accel)
+                elif speed_hit:
+                    sign = math.copysign(1.0, lateral_speed)
+                else:
+                    # Rolling right (roll > 0) steps right (-y).
+                    sign = -math.copysign(1.0, rpy[0])
+            active, release_start, releasing = True, np.inf, False
+        if active and not releasing:
+            if b.mode == "fixed":
+                target = sign * b.delta_y_m
+                done = t - start >= b.hold_s
+            else:
+                target = float(np.clip(
+                    b.capture_gain * lateral_speed *
+                    math.sqrt(b.com_height_m / 9.81),
+                    -b.delta_y_m, b.delta_y_m))
+                done = (t - start >= b.hold_s and
+                        abs(lateral_speed) < b.release_speed_mps and
+                        roll_deg < b.roll_threshold_deg)
+            legs = in_swing if b.swing_legs_only else np.ones(NUM_LEGS, bool)
+            offsets[legs] = target
+            if done or t - start >= b.max_active_s:
+                release_start, release_from = t, offsets.copy()
+                releasing = True
+        if active and releasing:
+            fraction = ((t - release_start) / b.release_s if b.release_s > 0
+                        else 1.0)
+            if fraction >= 1.0:
+                active, offsets = False, np.zeros(NUM_LEGS)
+                release_start = np.inf
+            else:
+                offsets = release_from * (1.0 - fraction)
+        return dict(body_balance_active=active, body_balance_offsets=offsets,
+                    body_balance_sign=sign, body_balance_start=start,
+                    body_balance_release_start=release_start,
+                    body_balance_release_from=release_from)
+
+    def _Update(self, context, state):
+        analysis = self.Analyze(
+            context.get_time(), self._joint_port.Eval(context),
+            self._pose_port.Eval(context), self._velocity_port.Eval(context),
+            self._accel_port.Eval(context),
+            self._force_port.Eval(context), self._phase_port.Eval(context),
+            self._Analysis(context))
+        state.get_mutable_abstract_state(self._state_index).set_value(
+            analysis)
+
+
+def _WrapAngle(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
