@@ -17,10 +17,14 @@ the reflex. The output is Eq. 4, written as
 
     θ_i = a_0 + Σ_{n=1..N} (a_n c_ni + b_n s_ni) + κ_i (x_i - c_1i),
 
-which *is* Eq. 4, θ_i = a_1 x_i + F_i, when κ_i = a_1i. The paper notes the
-method cannot make a constant pattern (a_1 = 0 leaves the neuron no effect on
-θ); for |a_1i| < ``reflex_gain_floor`` we use κ_i = ±floor instead, so a
-constant joint outputs a_0 and still answers to reflexes.
+with κ_i = s_i max(|a_1i|, floor), s_i = ±1 the sign of leg i's a_1 when
+the unit is built. That *is* Eq. 4, θ_i = a_1 x_i + F_i, whenever |a_1i| is
+above ``reflex_gain_floor`` and keeps its sign. The paper notes the method
+cannot make a constant pattern (a_1 = 0 leaves the neuron no effect on θ);
+the floor keeps a constant joint at a_0 and answering to reflexes. The sign
+is fixed so that κ stays continuous when a run-time change takes a_1
+through zero (a κ that flipped with a_1 would make θ jump by
+2 floor (x_i - c_1i)).
 
 Reflex scaling: the ``reflex`` input r_i (rad/s of joint angle) enters neuron
 i as ẋ_i += r_i / κ_i (i.e. R_i = r_i / (τ_i κ_i) in Eq. 3), so at onset the
@@ -131,24 +135,37 @@ class CpgParams:
 
 @dataclasses.dataclass(frozen=True)
 class _Blend:
-    """A C¹ smoothstep from ``start`` to ``end`` over [t0, t0 + duration]."""
+    """A C¹ blend from ``start`` to ``end`` over [t0, t0 + duration]: the
+    cubic Hermite that leaves ``start`` at ``start_rate`` and arrives at
+    ``end`` at rest (the smoothstep 3u² - 2u³ when ``start_rate`` is zero).
+    Retargeting mid-blend starts from the current value and rate, so θ stays
+    C¹ however often the targets change."""
 
     start: np.ndarray
     end: np.ndarray
     t0: float = 0.0
     duration: float = 0.0
+    start_rate: np.ndarray | None = None
 
     def At(self, t):
-        """(value, d value/dt) at time t."""
+        """(value, d value/dt) at time t; the rate is None at rest."""
         if self.duration <= 0.0 or t >= self.t0 + self.duration:
             return self.end, None
         if t <= self.t0:
-            return self.start, None
-        u = (t - self.t0) / self.duration
-        s = u * u * (3.0 - 2.0 * u)
-        ds = 6.0 * u * (1.0 - u) / self.duration
+            return self.start, self.start_rate
+        d = self.duration
+        u = (t - self.t0) / d
+        h01 = u * u * (3.0 - 2.0 * u)
+        dh01 = 6.0 * u * (1.0 - u) / d
         delta = self.end - self.start
-        return self.start + s * delta, ds * delta
+        value = self.start + h01 * delta
+        rate = dh01 * delta
+        if self.start_rate is not None:
+            h10 = u * (1.0 - u) ** 2
+            dh10 = (1.0 - u) * (1.0 - 3.0 * u) / d
+            value = value + (h10 * d) * self.start_rate
+            rate = rate + (dh10 * d) * self.start_rate
+        return value, rate
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,6 +187,7 @@ class _Runtime:
     offsets: _Blend            # values: (4,) fractions of T
     network: _Blend            # values: _PackNetwork
     params: CpgParams          # the targets
+    signs: np.ndarray          # s_i of κ_i, fixed when the unit is built
     steady_coefficients: tuple  # (a0, A, B, κ, 1/κ) of coefficients.end
     steady_network: tuple      # (W, α, rates, ω) of network.end
 
@@ -178,7 +196,8 @@ class _Runtime:
         coef, dcoef = self.coefficients.At(t)
         if dcoef is None and coef is self.coefficients.end:
             return (*self.steady_coefficients, None)
-        return (*_SplitCoefficients(coef, self.reflex_gain_floor), dcoef)
+        return (*_SplitCoefficients(coef, self.reflex_gain_floor,
+                                    self.signs), dcoef)
 
     def Network(self, t):
         """(W, α, τ, ω) at time t."""
@@ -188,11 +207,22 @@ class _Runtime:
         return _UnpackNetwork(packed)
 
 
-def _SplitCoefficients(coef, floor):
+def NeuronGains(a1, floor, signs=None) -> np.ndarray:
+    """κ_i = s_i max(|a_1i|, floor), with s_i the sign of a_1 (or given)."""
+    a1 = np.asarray(a1, dtype=float)
+    if signs is None:
+        signs = NeuronSigns(a1)
+    return signs * np.maximum(np.abs(a1), floor)
+
+
+def NeuronSigns(a1) -> np.ndarray:
+    """The sign of each a_1 (+1 for zero)."""
+    return np.where(np.asarray(a1) < 0.0, -1.0, 1.0)
+
+
+def _SplitCoefficients(coef, floor, signs):
     a, b = coef[0], coef[1]
-    a1 = a[:, 1]
-    kappa = np.where(np.abs(a1) >= floor, a1,
-                     np.where(a1 < 0.0, -floor, floor))
+    kappa = NeuronGains(a[:, 1], floor, signs)
     return a[:, 0].copy(), a[:, 1:].copy(), b[:, 1:].copy(), kappa, \
         1.0 / kappa
 
@@ -211,7 +241,7 @@ def _UnpackNetwork(packed):
             packed[n * n + n:n * n + 2 * n], float(packed[-1]))
 
 
-def _MakeRuntime(params: CpgParams, coefficients: _Blend | None = None,
+def _MakeRuntime(params: CpgParams, signs, coefficients: _Blend | None = None,
                  offsets: _Blend | None = None,
                  network: _Blend | None = None) -> _Runtime:
     coef = np.stack([params.a, params.b])
@@ -227,18 +257,21 @@ def _MakeRuntime(params: CpgParams, coefficients: _Blend | None = None,
         offsets=offsets or _Blend(off, off),
         network=network,
         params=params,
+        signs=signs,
         steady_coefficients=_SplitCoefficients(coefficients.end,
-                                               params.reflex_gain_floor),
+                                               params.reflex_gain_floor,
+                                               signs),
         steady_network=_UnpackNetwork(network.end))
 
 
 def _Retarget(blend: _Blend, end, t: float, duration: float) -> _Blend:
-    """A blend from the value at t to ``end``; an unchanged target keeps the
-    blend that is already running."""
-    if np.array_equal(blend.end, end):
+    """A blend from the value and rate at t to ``end``; an unchanged target
+    keeps the blend that is already running."""
+    if np.allclose(blend.end, end, rtol=0.0, atol=1e-12):
         return blend
-    current, _ = blend.At(t)
-    return _Blend(np.array(current, copy=True), np.asarray(end), t, duration)
+    current, rate = blend.At(t)
+    return _Blend(np.array(current, copy=True), np.asarray(end), t, duration,
+                  None if rate is None else np.array(rate, copy=True))
 
 
 class CpgUnit(LeafSystem):
@@ -270,8 +303,9 @@ class CpgUnit(LeafSystem):
         super().__init__()
         self.set_name(name)
         self._num_harmonics = params.num_harmonics
+        self._signs = NeuronSigns(params.a[:, 1])
         self._params_index = self.DeclareAbstractParameter(
-            AbstractValue.Make(_MakeRuntime(params)))
+            AbstractValue.Make(_MakeRuntime(params, self._signs)))
         x0 = self._InitialState(params, 0.0)
         self.DeclareContinuousState(BasicVector(x0))
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
@@ -357,7 +391,7 @@ class CpgUnit(LeafSystem):
                              f"{self._num_harmonics} harmonics, got "
                              f"{params.num_harmonics}")
         context.get_mutable_abstract_parameter(self._params_index).set_value(
-            _MakeRuntime(params))
+            _MakeRuntime(params, self._signs))
 
     def _Blend(self, context, params: CpgParams,
                transition_s: float | None) -> None:
@@ -373,12 +407,12 @@ class CpgUnit(LeafSystem):
             raise ValueError(f"transition_s must be >= 0, got {d!r}")
         current, _ = rt.offsets.At(t)
         offsets = np.asarray(params.phase_offsets, dtype=float)
-        if not np.array_equal(offsets, rt.offsets.end):
+        if not np.allclose(offsets, rt.offsets.end, rtol=0.0, atol=1e-12):
             # The shortest way round the cycle.
             offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
         context.get_mutable_abstract_parameter(self._params_index).set_value(
             _MakeRuntime(
-                params,
+                params, self._signs,
                 coefficients=_Retarget(rt.coefficients,
                                        np.stack([params.a, params.b]), t, d),
                 offsets=_Retarget(rt.offsets, offsets, t, d),
@@ -474,8 +508,11 @@ class CpgUnit(LeafSystem):
             theta_dot = theta_dot + da[:, 0] + \
                 np.einsum("ij,ij->i", da[:, 1:], C) + \
                 np.einsum("ij,ij->i", db[:, 1:], S)
-            moving = np.abs(A[:, 0]) >= rt.reflex_gain_floor
-            theta_dot = theta_dot + np.where(moving, da[:, 1], 0.0) * dev
+            # dκ/dt = s d|a_1|/dt above the floor, 0 below it.
+            a1 = A[:, 0]
+            moving = np.abs(a1) >= rt.reflex_gain_floor
+            dkappa = np.where(moving, rt.signs * np.sign(a1) * da[:, 1], 0.0)
+            theta_dot = theta_dot + dkappa * dev
         value.set_value(np.concatenate([xdot, Omega, theta, theta_dot]))
 
     def _CalcPosition(self, context, output):

@@ -68,6 +68,7 @@ class CpgController:
     gait: str
     speed_mps: float
     speed_difference_mps: float = 0.0
+    command_mps: float = 0.0
 
     def Library(self, gait: str) -> KLibrary:
         if gait not in self.libraries:
@@ -105,18 +106,22 @@ class CpgController:
 
     def SetSpeed(self, root_context, speed: float,
                  transition_s: float | None = None) -> None:
-        """Blends every unit to the k-library coefficients at ``speed``."""
+        """Commands a body speed: blends every unit to the k-library
+        coefficients at ``speed`` (the supervisor may add a boost)."""
         lo, hi = self.Library(self.gait).speed_range
         if not lo <= speed <= hi:
             raise ValueError(f"speed {speed} m/s is outside the {self.gait} "
                              f"k-library range [{lo:g}, {hi:g}]")
-        self.speed_mps = speed
-        self._Apply(root_context, transition_s)
+        self.command_mps = speed
+        self.SetStride(root_context, speed, self.speed_difference_mps,
+                       transition_s)
 
-    def Steer(self, root_context, speed_difference: float,
-              transition_s: float | None = None) -> None:
-        """Runs the right legs ``speed_difference`` m/s faster than the left
-        ones (positive turns left)."""
+    def SetStride(self, root_context, speed: float, speed_difference: float,
+                  transition_s: float | None = None) -> None:
+        """The stroke speed of the legs and the right-minus-left difference
+        (positive turns left), clipped to the library's range."""
+        lo, hi = self.Library(self.gait).speed_range
+        self.speed_mps = float(np.clip(speed, lo, hi))
         self.speed_difference_mps = float(speed_difference)
         self._Apply(root_context, transition_s)
 
@@ -127,7 +132,11 @@ class CpgController:
         g = GetGait(gait)
         lib = self.Library(g.name)
         self.gait = g.name
-        self.speed_mps = self.speed_mps if speed is None else speed
+        if speed is not None:
+            self.command_mps = speed
+        lo, hi = lib.speed_range
+        self.command_mps = float(np.clip(self.command_mps, lo, hi))
+        self.speed_mps = float(np.clip(self.speed_mps, lo, hi))
         network = self.Network(g.name, lib.period)
         for unit in self.units:
             context = unit.GetMyMutableContextFromRoot(root_context)
@@ -255,10 +264,11 @@ def AddReflexController(builder: DiagramBuilder, plant, indices:
                     observer.GetInputPort("foot_forces"))
     builder.Connect(units[0].get_phase_output_port(),
                     observer.GetInputPort("gait_phase"))
+    cap = config.max_joint_rate_rad_s
     reflexes = {
-        "rpy_balance": RpyBalanceReflex(config.rpy),
-        "collision": CollisionReflex(config.collision),
-        "body_balance": BodyBalanceReflex(config.body_balance),
+        "rpy_balance": RpyBalanceReflex(config.rpy, cap),
+        "collision": CollisionReflex(config.collision, cap),
+        "body_balance": BodyBalanceReflex(config.body_balance, cap),
     }
     total = builder.AddNamedSystem("reflex_sum",
                                    Adder(len(reflexes), 4 * NUM_LEGS))
@@ -331,6 +341,17 @@ class QuadrupedDiagram:
     push_times: list
     reflex_controller: ReflexController = None
     visualizer: object = None
+
+    def Logs(self, root_context) -> dict:
+        """Every logger's data, by name, plus their sample times ``t``."""
+        logs = {}
+        t = None
+        for name, logger in self.loggers.items():
+            log = logger.FindLog(root_context)
+            logs[name] = log.data().copy()
+            t = log.sample_times().copy()
+        logs["t"] = t if t is not None else np.zeros(0)
+        return logs
 
     def SetInitialState(self, root_context, scenario) -> None:
         """The robot at rest in the CPG's first pose, feet on the ground."""

@@ -41,18 +41,19 @@ class GaitMotion:
 
 
 # A short trot period keeps the open-loop trot from toppling about its
-# support diagonal; a little four-foot overlap (β = 0.55) damps the slow roll
-# mode at low speed. The walk needs its three-foot support (β = 0.75).
+# support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
+# low speed and, measured over 10 rock-bar seeds, turns 5/10 crossings into
+# 9/10 (β = 0.65 is worse again). The walk needs its three-foot support.
 GAIT_MOTIONS = {
-    "walk": GaitMotion(period=0.8, duty_factor=0.75, max_speed=0.6),
-    "trot": GaitMotion(period=0.5, duty_factor=0.55, max_speed=1.2),
-    "pace": GaitMotion(period=0.5, duty_factor=0.55, max_speed=1.2),
-    "jump": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.2),
-    "bound": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.2),
-    "pronk": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.2),
+    "walk": GaitMotion(period=0.8, duty_factor=0.75, max_speed=0.7),
+    "trot": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5),
+    "pace": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5),
+    "jump": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.5),
+    "bound": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.5),
+    "pronk": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.5),
 }
 SPEED_STEP = 0.1
-DEFAULT_STEP_HEIGHTS = (0.04, 0.06, 0.08, 0.10, 0.12)
+DEFAULT_STEP_HEIGHTS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.14, 0.16)
 
 
 def DefaultSpeeds(gait: str) -> tuple:

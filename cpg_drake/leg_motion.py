@@ -46,7 +46,7 @@ class LegMotionDesign:
         lift_power: p of the sin^p(π s) swing lift.
     """
 
-    hip_height_m: float = 0.66
+    hip_height_m: float = 0.64
     foot_x_offsets_m: tuple = (0.0, 0.0, 0.0, 0.0)
     foot_y_offset_m: float = 0.05
     slider_preload_m: float = 0.01

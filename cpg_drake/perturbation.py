@@ -21,7 +21,7 @@ from pydrake.systems.primitives import (LogVectorOutput, MatrixGain,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.cpg_unit import CpgParams, CpgUnit
+from cpg_drake.cpg_unit import CpgParams, CpgUnit, NeuronGains
 from cpg_drake.fourier import FourierSeries
 from cpg_drake.gaits import NUM_LEGS
 
@@ -92,9 +92,7 @@ def MakePerturbationDiagram(params: CpgParams, case: str | None,
     source = builder.AddNamedSystem(
         "neuron_input", TrajectorySource(
             PiecewisePolynomial.ZeroOrderHold(breaks, samples)))
-    a1 = params.a[:, 1]
-    floor = params.reflex_gain_floor
-    kappa = np.where(np.abs(a1) >= floor, a1, np.where(a1 < 0, -floor, floor))
+    kappa = NeuronGains(params.a[:, 1], params.reflex_gain_floor)
     to_reflex = builder.AddNamedSystem("neuron_to_joint_rate",
                                        MatrixGain(np.diag(kappa)))
     builder.Connect(source.get_output_port(), to_reflex.get_input_port())
@@ -185,18 +183,20 @@ def RunPerturbationExperiment(params: CpgParams,
 
 def PlotPerturbation(runs, metrics, path, config: PerturbationConfig | None
                      = None):
-    """A figure like Fig. 3: each case's outputs against the unperturbed run."""
+    """A figure like Fig. 3: each case's outputs against the unperturbed run.
+
+    Returns the matplotlib Figure (and saves it to ``path`` if given).
+    """
     import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     from cpg_drake.gaits import LEGS
+    from cpg_drake.plotting import NewFigure
 
     config = config or PerturbationConfig()
     t, ref, _, _ = runs["unperturbed"]
-    fig, axes = plt.subplots(len(CASES), 1, figsize=(10, 2.1 * len(CASES)),
-                             sharex=True)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    fig = NewFigure(figsize=(10, 2.1 * len(CASES)))
+    axes = fig.subplots(len(CASES), 1, sharex=True)
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, case_metrics in zip(axes, metrics["cases"]):
         case = case_metrics["name"]
         tc, y, _, u = runs[case]
@@ -218,6 +218,7 @@ def PlotPerturbation(runs, metrics, path, config: PerturbationConfig | None
     fig.suptitle("CPG outputs under neuron perturbations (solid) vs. "
                  "unperturbed (dashed); grey: input active", fontsize=10)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+    return fig

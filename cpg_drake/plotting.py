@@ -5,11 +5,11 @@ from pathlib import Path
 import numpy as np
 
 
-def _Pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def NewFigure(**kwargs):
+    """A matplotlib Figure without pyplot: it renders headless and leaves
+    the user's backend (e.g. a notebook's inline one) alone."""
+    from matplotlib.figure import Figure
+    return Figure(**kwargs)
 
 
 def PlotRpy(t, rpy, path, title: str = "", pushes=(), commands=(),
@@ -23,11 +23,13 @@ def PlotRpy(t, rpy, path, title: str = "", pushes=(), commands=(),
         commands: (time, label) run-time changes to mark.
         x, terrain_height: Optional forward position and the terrain height
             under the body, (n,) each, drawn in a fourth panel.
+
+    Returns:
+        The matplotlib Figure (display it in a notebook).
     """
-    plt = _Pyplot()
     panels = 4 if x is not None else 3
-    fig, axes = plt.subplots(panels, 1, figsize=(9, 1.9 * panels + 0.6),
-                             sharex=True)
+    fig = NewFigure(figsize=(9, 1.9 * panels + 0.6))
+    axes = fig.subplots(panels, 1, sharex=True)
     names = ("roll", "pitch", "yaw")
     for ax, name, series in zip(axes, names, np.degrees(rpy)):
         ax.plot(t, series, lw=1.0)
@@ -55,6 +57,7 @@ def PlotRpy(t, rpy, path, title: str = "", pushes=(), commands=(),
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+    return fig

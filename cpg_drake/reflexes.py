@@ -37,11 +37,13 @@ def JointRates(analysis: StateAnalysis, v_foot_B) -> np.ndarray:
 
 
 class _ReflexModule(LeafSystem):
-    """Shared ports: ``state_analysis`` in, ``reflex`` (16) out."""
+    """Shared ports: ``state_analysis`` in, ``reflex`` (16) out; the joint
+    rates are capped at ``max_joint_rate_rad_s``."""
 
-    def __init__(self, config):
+    def __init__(self, config, max_joint_rate_rad_s: float = np.inf):
         super().__init__()
         self._config = config
+        self._max_rate = float(max_joint_rate_rad_s)
         self._analysis_port = self.DeclareAbstractInputPort(
             "state_analysis", AbstractValue.Make(InitialAnalysis()))
         self.DeclareVectorOutputPort(
@@ -60,7 +62,8 @@ class _ReflexModule(LeafSystem):
         """The module's output for one analysis (16,)."""
         if not self._config.enabled:
             return np.zeros(4 * NUM_LEGS)
-        return JointRates(analysis, self.FootVelocities(analysis))
+        return np.clip(JointRates(analysis, self.FootVelocities(analysis)),
+                       -self._max_rate, self._max_rate)
 
     def _CalcReflex(self, context, output):
         output.SetFromVector(self.Reflex(self._analysis_port.Eval(context)))
@@ -74,8 +77,10 @@ class RpyBalanceReflex(_ReflexModule):
     (R_desired - R_real) p_i is how far shoulder i is from where the
     desired attitude puts it (in W); the foot moves the opposite way
     relative to the body (in B, hence Rᵀ), which moves the shoulder there.
-    With ``correct_yaw`` the heading error is included too. Foot speeds are
-    capped at ``max_foot_speed_mps``.
+    With ``correct_yaw`` the heading error is included too. The retracting
+    (foot-up) part is scaled by ``retract_gain``; with ``stance_legs_only``
+    the swing legs are left alone. Foot speeds are capped at
+    ``max_foot_speed_mps``.
 
     .. pydrake_system::
 
@@ -86,8 +91,9 @@ class RpyBalanceReflex(_ReflexModule):
         - reflex
     """
 
-    def __init__(self, config: RpyBalanceConfig):
-        super().__init__(config)
+    def __init__(self, config: RpyBalanceConfig,
+                 max_joint_rate_rad_s: float = np.inf):
+        super().__init__(config, max_joint_rate_rad_s)
 
     def FootVelocities(self, analysis):
         if not analysis.rpy_active:
@@ -95,6 +101,12 @@ class RpyBalanceReflex(_ReflexModule):
         c = self._config
         shoulder_W = (analysis.R_desired - analysis.R_WB) @ analysis.p_BH.T
         v = -c.k_rpy * (analysis.R_WB.T @ shoulder_W).T / c.reflex_time_s
+        # Foot up relative to the body (in W) retracts the leg.
+        up_B = analysis.R_WB.T[:, 2]
+        up = v @ up_B
+        v = v - np.outer((1.0 - c.retract_gain) * np.maximum(up, 0.0), up_B)
+        if c.stance_legs_only:
+            v = v * ~analysis.in_swing[:, None]
         return CapSpeed(v, c.max_foot_speed_mps)
 
 
@@ -117,12 +129,17 @@ class CollisionReflex(_ReflexModule):
         - reflex
     """
 
-    def __init__(self, config: CollisionConfig):
-        super().__init__(config)
+    def __init__(self, config: CollisionConfig,
+                 max_joint_rate_rad_s: float = np.inf):
+        super().__init__(config, max_joint_rate_rad_s)
 
     def FootVelocities(self, analysis):
         c = self._config
         f = analysis.collision_force_B * analysis.collision_active[:, None]
+        if c.direction == "lift":
+            # The same magnitude, straight up in W (expressed in B).
+            up_B = analysis.R_WB.T @ np.array([0.0, 0.0, 1.0])
+            f = np.outer(np.linalg.norm(f, axis=1), up_B)
         if c.constant_speed_mps is not None:
             norm = np.linalg.norm(f, axis=1, keepdims=True)
             v = c.constant_speed_mps * np.divide(
@@ -137,8 +154,8 @@ class BodyBalanceReflex(_ReflexModule):
 
         r_i = k_body J_i⁻¹ Δy_i / T_reflex,
 
-    with the step Δy_i of each leg (along the world's lateral axis, in B
-    through Rᵀ) chosen by the observer: half the robot width in the paper's
+    with the step Δy_i of each leg (along the heading frame's y, the
+    robot's level sideways axis, expressed in B) chosen by the observer: half the robot width in the paper's
     "fixed" mode, or the capture-point offset of the lateral speed in the
     "capture" mode (see ``BodyBalanceConfig``).
 
@@ -151,12 +168,14 @@ class BodyBalanceReflex(_ReflexModule):
         - reflex
     """
 
-    def __init__(self, config: BodyBalanceConfig):
-        super().__init__(config)
+    def __init__(self, config: BodyBalanceConfig,
+                 max_joint_rate_rad_s: float = np.inf):
+        super().__init__(config, max_joint_rate_rad_s)
 
     def FootVelocities(self, analysis):
         if not analysis.body_balance_active:
             return np.zeros((NUM_LEGS, 3))
-        steps_W = np.zeros((NUM_LEGS, 3))
-        steps_W[:, 1] = analysis.body_balance_offsets
+        yaw = analysis.rpy[2]
+        lateral_W = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+        steps_W = np.outer(analysis.body_balance_offsets, lateral_W)
         return steps_W @ analysis.R_WB / self._config.reflex_time_s

@@ -18,7 +18,7 @@ from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorStatus)
 from pydrake.systems.framework import EventStatus
 
-from cpg_drake.heading import HeadingController
+from cpg_drake.supervisor import WalkingSupervisor
 from cpg_drake.io import WriteJsonAtomic, WriteNpzAtomic, WriteTextAtomic
 
 
@@ -107,17 +107,6 @@ def _BaseMetrics(scenario, name):
     }
 
 
-def _Logs(built, context):
-    logs = {}
-    t = None
-    for name, logger in built.loggers.items():
-        log = logger.FindLog(context)
-        logs[name] = log.data().copy()
-        t = log.sample_times().copy()
-    logs["t"] = t if t is not None else np.zeros(0)
-    return logs
-
-
 def ComputeMetrics(scenario, logs, push_intervals=()):
     """Walking metrics from the logs (see the README for definitions)."""
     t = logs["t"]
@@ -181,7 +170,9 @@ def _Criteria(scenario, metrics, completed):
         drift = metrics.get("lateral_drift_per_10m")
         checks["lateral_drift"] = drift is not None and \
             drift <= c.max_lateral_drift_per_10m
-    for n, rec in enumerate(metrics.get("roll_recovery_time_s", [])):
+    recoveries = (metrics.get("roll_recovery_time_s", [])
+                  if c.check_push_recovery else [])
+    for n, rec in enumerate(recoveries):
         start, end = metrics["push_intervals_s"][n]
         if start >= metrics["sim_time_s"]:
             continue  # the run ended before this push: nothing to judge
@@ -218,13 +209,15 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         if built.visualizer is not None and html:
             built.visualizer.StartRecording()
         simulator.Initialize()
-        heading = (HeadingController(scenario.heading, built,
-                                     scenario.initial.y_m)
-                   if scenario.heading.enabled else None)
+        supervisor = WalkingSupervisor(
+            scenario.heading, scenario.speed_control, built,
+            scenario.initial.y_m,
+            start_s=scenario.cpg.startup_s)
+        supervisor = supervisor if supervisor.enabled else None
         commands = sorted(scenario.commands, key=lambda c: c.time_s)
         sim_start = time.perf_counter()
         completed = _Advance(simulator, context, built, scenario, commands,
-                             heading)
+                             supervisor)
         metrics["sim_wall_time_s"] = time.perf_counter() - sim_start
         if monitor.reason:
             metrics["fell"] = monitor.reason.startswith("fell")
@@ -236,7 +229,7 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         metrics["traceback_tail"] = traceback.format_exc().splitlines()[-3:]
     if built is not None and simulator is not None:
         context = simulator.get_context()
-        logs = _Logs(built, context)
+        logs = built.Logs(context)
         metrics["sim_time_s"] = float(context.get_time())
         push_intervals = [(t0, t0 + p.duration_s) for p, t0 in
                           zip(scenario.pushes, built.push_times)]
@@ -260,24 +253,24 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
                      logs=logs)
 
 
-def _Advance(simulator, context, built, scenario, commands, heading):
-    """Simulates to the end, stopping for the commands and the heading
-    controller's ticks. Returns False if the fall monitor stopped it."""
+def _Advance(simulator, context, built, scenario, commands, supervisor):
+    """Simulates to the end, stopping for the commands and the supervisor's
+    ticks. Returns False if the fall monitor stopped it."""
     duration = scenario.duration_s
     pending = list(commands)
-    next_heading = heading.period if heading is not None else np.inf
+    next_tick = supervisor.period if supervisor is not None else np.inf
     while True:
         next_command = pending[0].time_s if pending else np.inf
-        stop = min(duration, next_command, next_heading)
+        stop = min(duration, next_command, next_tick)
         status = simulator.AdvanceTo(stop)
         if status.reason() == \
                 SimulatorStatus.ReturnReason.kReachedTerminationCondition:
             return False
         while pending and pending[0].time_s <= stop + 1e-12:
             _Apply(built, context, pending.pop(0), scenario)
-        if heading is not None and next_heading <= stop + 1e-12:
-            heading.Update(context)
-            next_heading += heading.period
+        if supervisor is not None and next_tick <= stop + 1e-12:
+            supervisor.Update(context)
+            next_tick += supervisor.period
         if stop >= duration - 1e-12:
             return True
 

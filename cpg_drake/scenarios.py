@@ -18,6 +18,7 @@ from cpg_drake.gaits import GAITS
 from cpg_drake.resources import ModelsDir
 from cpg_drake.robot import RobotConfig
 from cpg_drake.state_analysis import ReflexConfig
+from cpg_drake.supervisor import HeadingConfig, SpeedControlConfig
 from cpg_drake.terrain import TerrainConfig
 
 
@@ -48,27 +49,6 @@ class CpgConfig:
     transition_s: float = 1.0
     startup_s: float = 1.5
     interpolate_library: bool = True
-
-
-@dataclasses.dataclass
-class HeadingConfig:
-    """Heading control, beyond the paper: holds the walking line y = y0.
-
-    Every ``update_period_s`` the desired heading is
-    ψ_d = clip(-line_gain_per_m (y - y0), ±max_heading_deg) and the yaw
-    rate command ω = heading_gain_per_s (ψ_d - ψ); the legs of one side then
-    run Δv = ω w faster than the other (w = the feet's lateral spacing),
-    chosen from the k-library per leg (the paper's k vector, per leg).
-    """
-
-    enabled: bool = True
-    heading_gain_per_s: float = 1.5
-    line_gain_per_m: float = 0.5
-    max_heading_deg: float = 20.0
-    max_speed_difference_mps: float = 0.3
-    foot_spacing_m: float = 0.44
-    update_period_s: float = 0.1
-    transition_s: float = 0.2
 
 
 @dataclasses.dataclass
@@ -128,6 +108,7 @@ class CriteriaConfig:
             speed_mps × duration_s (issue 4's trials use 0.8).
         max_lateral_drift_per_10m: Lateral drift limit, m per 10 m walked
             (None: not checked).
+        check_push_recovery: Judge the roll recovery after each push.
         push_recovery_roll_deg, push_recovery_time_s: After each push ends,
             |roll| must be back under the limit within the time and stay
             there.
@@ -135,6 +116,7 @@ class CriteriaConfig:
 
     min_progress_ratio: float = 0.0
     max_lateral_drift_per_10m: typing.Optional[float] = None
+    check_push_recovery: bool = True
     push_recovery_roll_deg: float = 5.0
     push_recovery_time_s: float = 3.0
 
@@ -166,6 +148,8 @@ class Scenario:
     seed: int = 0
     cpg: CpgConfig = dataclasses.field(default_factory=CpgConfig)
     heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
+    speed_control: SpeedControlConfig = dataclasses.field(
+        default_factory=SpeedControlConfig)
     commands: typing.List[CommandEvent] = dataclasses.field(
         default_factory=list)
     pushes: typing.List[PushEvent] = dataclasses.field(default_factory=list)
@@ -261,6 +245,20 @@ def DumpScenario(scenario: Scenario) -> str:
     return yaml_dump_typed(scenario)
 
 
+def WithFields(scenario: Scenario, fields: dict) -> Scenario:
+    """A copy of ``scenario`` with fields set by dotted path, validated.
+
+    Example: ``WithFields(s, {"reflexes.rpy.enabled": False,
+    "pushes.0.force_N": 1500})``. Paths are those of ``cpg-drake sweep``.
+    """
+    import yaml
+    from cpg_drake.sweep import SetField
+    data = yaml.safe_load(DumpScenario(scenario))
+    for path, value in fields.items():
+        SetField(data, path, value)
+    return LoadScenario(scenario_text=yaml.safe_dump(data))
+
+
 def _Check(ok, field, allowed, value):
     if not ok:
         raise ValueError(f"{field} = {value!r} is out of range: {allowed}")
@@ -343,6 +341,10 @@ def ValidateScenario(s: Scenario) -> None:
                value)
     _Check(_Finite(h.transition_s) and h.transition_s >= 0,
            "heading.transition_s", "must be >= 0", h.transition_s)
+    for name in ("kp", "ki_per_s", "max_boost_mps", "filter_s"):
+        value = getattr(s.speed_control, name)
+        _Check(_Finite(value) and value >= 0, f"speed_control.{name}",
+               "must be >= 0", value)
     _Check(_Finite(s.criteria.min_progress_ratio) and
            0 <= s.criteria.min_progress_ratio <= 2,
            "criteria.min_progress_ratio", "within [0, 2]",

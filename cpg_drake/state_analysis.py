@@ -34,12 +34,20 @@ class RpyBalanceConfig:
     heading in R_desired (desired yaw 0); it is off by default because a
     position reflex can only turn the stance feet once (it undoes the turn
     as the error shrinks), so it adds large foot offsets without holding
-    the heading.
+    the heading. Leveling retracts the legs on the high side, and a
+    retracted leg lands short, loses its support and lets the body tip
+    further (a positive feedback seen on the rock bars); ``retract_gain``
+    scales the retracting (foot-up) part of the reflex relative to the
+    extending part. ``stance_legs_only`` leaves the swing legs alone
+    (measured worse: the offsets then jump at every lift-off and
+    touchdown).
     """
 
     enabled: bool = True
     k_rpy: float = 3.0
     correct_yaw: bool = False
+    retract_gain: float = 1.0
+    stance_legs_only: bool = False
     reflex_time_s: float = 0.02
     max_foot_speed_mps: float = 10.0
     deadband_deg: float = 0.3
@@ -54,9 +62,17 @@ class CollisionConfig:
     ``force_threshold_N`` (a sudden collision, e.g. with a rock bar), and
     held for ``hold_s``. Mid-swing excludes the first ``liftoff_margin`` and
     the last ``touchdown_margin`` of the swing (fractions of the swing):
-    real feet leave and land a little off the planned phase. With ``constant_speed_mps`` set, the paper's
+    real feet leave and land a little off the planned phase. The force must
+    also be mostly sideways, |F_horizontal| > ``min_horizontal_ratio`` F_z
+    (in W): on level ground the friction cone keeps that ratio under μ
+    (0.7), so scuffing the ground or landing early is not a collision,
+    while the face or edge of a bar pushes the foot back. With ``constant_speed_mps`` set, the paper's
     variant for noisy force readings is used: r = J⁻¹ v F̂ with the constant
-    speed v along the force direction F̂.
+    speed v along the force direction F̂. ``direction``: "force" (the paper:
+    along the reaction force) or "lift" (default, beyond the paper: the
+    same speed, straight up in W), which clears a bar without pulling the
+    foot back (the force off a bar's face points backward, and the foot
+    then lands short under a body that pitches over it).
     """
 
     enabled: bool = True
@@ -64,8 +80,10 @@ class CollisionConfig:
     reflex_time_s: float = 0.05
     force_threshold_N: float = 40.0
     hold_s: float = 0.08
+    min_horizontal_ratio: float = 0.8
     liftoff_margin: float = 0.2
     touchdown_margin: float = 0.25
+    direction: str = "lift"
     constant_speed_mps: typing.Optional[float] = None
     max_foot_speed_mps: float = 3.0
 
@@ -76,7 +94,9 @@ class BodyBalanceConfig:
 
     Triggered by a large roll (or pitch), a sudden lateral acceleration or
     a lateral speed above ``lateral_speed_threshold_mps``; the feet step the
-    way the body moves (k_body = ±1, against the roll).
+    way the body moves (k_body = ±1, against the roll). "Lateral" is the
+    robot's sideways direction: the y axis of its heading frame (level,
+    turned by the yaw).
 
     ``mode``:
       * "fixed": the paper's step, Δy = ``delta_y_m`` (half the robot
@@ -116,10 +136,17 @@ class BodyBalanceConfig:
 @dataclasses.dataclass
 class ReflexConfig:
     """The central controller of Figs. 4-5: observer rate and the three
-    reflex modules (each can be switched off)."""
+    reflex modules (each can be switched off).
+
+    ``max_joint_rate_rad_s`` caps every module's joint rates: near the
+    straight-knee singularity the damped J⁻¹ still amplifies a foot speed
+    about tenfold, and a CpgUnit turns a rate r into a jump of about
+    r/λ ≈ r × 20 ms in the commanded angle.
+    """
 
     rate_hz: float = 200.0
     jacobian_damping: float = 0.05
+    max_joint_rate_rad_s: float = 200.0
     rpy: RpyBalanceConfig = dataclasses.field(
         default_factory=RpyBalanceConfig)
     collision: CollisionConfig = dataclasses.field(
@@ -141,6 +168,7 @@ class ReflexConfig:
         Check(isinstance(self.rate_hz, (int, float)) and
               math.isfinite(self.rate_hz) and 10 <= self.rate_hz <= 5000,
               "rate_hz", "within [10, 5000] Hz", self.rate_hz)
+        Positive("max_joint_rate_rad_s", self.max_joint_rate_rad_s)
         Check(math.isfinite(self.jacobian_damping) and
               self.jacobian_damping >= 0, "jacobian_damping", "must be >= 0",
               self.jacobian_damping)
@@ -148,14 +176,23 @@ class ReflexConfig:
         Positive("rpy.reflex_time_s", self.rpy.reflex_time_s)
         Positive("rpy.max_error_deg", self.rpy.max_error_deg)
         Positive("rpy.max_foot_speed_mps", self.rpy.max_foot_speed_mps)
+        Check(0 <= self.rpy.retract_gain <= 1, "rpy.retract_gain",
+              "within [0, 1]", self.rpy.retract_gain)
         Check(0 <= self.rpy.deadband_deg < self.rpy.max_error_deg,
               "rpy.deadband_deg", "within [0, max_error_deg)",
               self.rpy.deadband_deg)
         Positive("collision.k_vs", self.collision.k_vs)
+        Check(self.collision.direction in ("force", "lift"),
+              "collision.direction", "'force' or 'lift'",
+              self.collision.direction)
         Positive("collision.reflex_time_s", self.collision.reflex_time_s)
         Positive("collision.force_threshold_N",
                  self.collision.force_threshold_N)
         Positive("collision.hold_s", self.collision.hold_s)
+        Check(math.isfinite(self.collision.min_horizontal_ratio) and
+              self.collision.min_horizontal_ratio >= 0,
+              "collision.min_horizontal_ratio", "must be >= 0",
+              self.collision.min_horizontal_ratio)
         Check(0 <= self.collision.liftoff_margin and 0 <=
               self.collision.touchdown_margin and
               self.collision.liftoff_margin +
@@ -208,13 +245,15 @@ class StateAnalysis:
             of a leg for a foot velocity in B.
         f_B: Contact force on each foot in the body frame, (4, 3).
         in_swing: Legs in their swing phase, (4,) bool.
-        lateral_accel: Filtered lateral (world y) body acceleration, m/s².
+        lateral_accel: Filtered lateral body acceleration, m/s², along the
+            heading frame's y (the robot's left, level).
         rpy_active: The RPY balance module's activation.
         collision_active: Per leg, the collision module's activation.
         collision_force_B: The contact force (B) that triggered each leg's
             collision reflex, held while it is active, (4, 3).
         body_balance_active: The body balance module's activation.
-        body_balance_offsets: Each leg's lateral step Δy_i (world y, m).
+        body_balance_offsets: Each leg's lateral step Δy_i (m, along the
+            heading frame's y).
     """
 
     time: float
@@ -239,6 +278,16 @@ class StateAnalysis:
     body_balance_start: float
     body_balance_release_start: float
     body_balance_release_from: np.ndarray
+
+    def __post_init__(self):
+        # Immutable, so Drake's state clone (a deepcopy) can share it.
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+
+    def __deepcopy__(self, memo):
+        return self
 
     def ActiveReflexes(self) -> np.ndarray:
         """[rpy, collision (any leg), body balance] as 0/1, for logging."""
@@ -341,12 +390,11 @@ class StateAnalysisObserver(LeafSystem):
         R = RotationRpy(rpy)
         yaw_d = self._desired_yaw if c.rpy.correct_yaw else rpy[2]
         R_d = RotationRpy((0.0, 0.0, yaw_d))
-        p_HF = np.empty((NUM_LEGS, 3))
-        J_inv = np.empty((NUM_LEGS, 4, 3))
-        for i, leg in enumerate(LEGS):
-            p_HF[i] = FootPosition(leg, q[:, i], 0.0, g)
-            J_inv[i] = InverseJacobian(leg, q[:, i], 0.0, g,
-                                       damping=c.jacobian_damping)
+        # Foot positions and Jacobians depend only on the joint angles (the
+        # knee sign matters to IK only), so the legs go in one stacked call.
+        p_HF = FootPosition(LEGS[0], q.T, 0.0, g)
+        J_inv = InverseJacobian(LEGS[0], q.T, 0.0, g,
+                                damping=c.jacobian_damping)
         f_W = np.asarray(forces).reshape(NUM_LEGS, 3)
         f_B = f_W @ R            # rows: Rᵀ f
         phase = np.asarray(phase)
@@ -358,7 +406,12 @@ class StateAnalysisObserver(LeafSystem):
         # First-order filter of the lateral acceleration (contact spikes).
         dt = max(t - previous.time, 0.0)
         alpha = dt / (dt + c.body_balance.accel_filter_s) if dt > 0 else 1.0
-        lateral = previous.lateral_accel + alpha * (float(accel[1]) -
+        # Lateral = the heading frame's y: sideways for the robot, level.
+        sin_yaw, cos_yaw = math.sin(rpy[2]), math.cos(rpy[2])
+        accel_lateral = -sin_yaw * float(accel[0]) + cos_yaw * float(accel[1])
+        speed_lateral = (-sin_yaw * float(velocity[0]) +
+                         cos_yaw * float(velocity[1]))
+        lateral = previous.lateral_accel + alpha * (accel_lateral -
                                                     previous.lateral_accel)
         # RPY balance: small attitude errors.
         err = np.array([rpy[0], rpy[1], _WrapAngle(rpy[2] - yaw_d)])
@@ -366,8 +419,10 @@ class StateAnalysisObserver(LeafSystem):
         rpy_active = bool(c.rpy.enabled and c.rpy.deadband_deg < err_max
                           < c.rpy.max_error_deg)
         # Collision: a swing foot meets a force.
-        magnitude = np.linalg.norm(f_B, axis=1)
-        hit = c.collision.enabled & mid_swing & (
+        magnitude = np.linalg.norm(f_W, axis=1)
+        sideways = np.hypot(f_W[:, 0], f_W[:, 1]) > \
+            c.collision.min_horizontal_ratio * np.abs(f_W[:, 2])
+        hit = c.collision.enabled & mid_swing & sideways & (
             magnitude > c.collision.force_threshold_N)
         collision_until = np.where(hit & (previous.collision_until < t),
                                    t + c.collision.hold_s,
@@ -378,8 +433,8 @@ class StateAnalysisObserver(LeafSystem):
                                    f_B, previous.collision_force_B)
         collision_force = np.where(collision_active[:, None],
                                    collision_force, 0.0)
-        bb = self._BodyBalance(t, rpy, lateral, float(velocity[1]),
-                               in_swing, previous)
+        bb = self._BodyBalance(t, rpy, lateral, speed_lateral, in_swing,
+                               previous)
         return StateAnalysis(
             time=t, rpy=rpy, R_WB=R, R_desired=R_d,
             p_BH=np.array(g.hip_positions, dtype=float), q=q, p_HF=p_HF,

@@ -22,6 +22,10 @@ flat_walk:
   duration_s: 20.0
   speed_mps: 0.5
   cpg: {gait: walk, step_height_m: 0.06}
+  # The walk keeps three or four feet down: leveling them against each other
+  # makes them slip (measured: 0.70 of the commanded distance with the RPY
+  # module, 0.99 without), and a walk on flat ground needs no leveling.
+  reflexes: {rpy: {enabled: false}}
   criteria: {min_progress_ratio: 0.85, max_lateral_drift_per_10m: 0.5}
 
 speed_change:
@@ -100,6 +104,6 @@ rock_bars:
   description: "Fig. 9: trot at 1 m/s over 12 m of randomly crossed rock bars (12 cm wide, 2-6 cm high)"
   duration_s: 14.0
   speed_mps: 1.0
-  cpg: {gait: trot, step_height_m: 0.10}
+  cpg: {gait: trot, step_height_m: 0.12}
   terrain: {kind: rock_bars}
   criteria: {min_progress_ratio: 0.8}

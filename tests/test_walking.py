@@ -5,7 +5,8 @@ import pytest
 
 from cpg_drake.cli import main
 from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import CriteriaConfig, LoadScenario, ScenarioNames
+from cpg_drake.scenarios import (CriteriaConfig, LoadScenario, ScenarioNames,
+                                 WithFields)
 
 
 def _Short(name, duration, change_at=None):
@@ -69,8 +70,14 @@ def _UnexplainedCommandSteps(logs):
     return t[1:], np.max(np.abs(np.diff(q, axis=1) - predicted), axis=0)
 
 
+_NO_REFLEXES = {"reflexes.rpy.enabled": False,
+                "reflexes.collision.enabled": False,
+                "reflexes.body_balance.enabled": False}
+
+
 def test_run_time_speed_change_is_continuous():
-    s = _Short("speed_change", 4.0, change_at=2.0)
+    # Reflexes off: this checks the CPG's blending, not the reflexes.
+    s = WithFields(_Short("speed_change", 4.0, change_at=2.0), _NO_REFLEXES)
     s.output.log_period_s = 0.002
     result = RunScenario(s)
     t, unexplained = _UnexplainedCommandSteps(result.logs)
@@ -84,7 +91,7 @@ def test_run_time_speed_change_is_continuous():
 
 
 def test_run_time_gait_change_is_continuous():
-    s = _Short("gait_change", 4.0, change_at=1.5)
+    s = WithFields(_Short("gait_change", 4.0, change_at=1.5), _NO_REFLEXES)
     s.output.log_period_s = 0.002
     result = RunScenario(s)
     assert result.built.controller.gait == "walk"
