@@ -4,112 +4,110 @@ every per-step computation in Drake's C++ systems.
 ``MakeFastCpgUnit(params, name)`` returns a ``FastCpgUnit``: a small Diagram
 of C++ primitives with the ports of ``CpgUnit`` (input ``reflex`` (4);
 outputs ``position`` (4), ``velocity`` (4), ``neurons`` (8), ``phase`` (4))
-and its run-time API (``SetFourierCoefficients``, ``SetGait``,
-``SetPeriod``, ``SetParams``, ``SetInitialState``, ``get_params``,
-``ReflexTimeConstant``, the port getters). Its continuous state is the same
-12-vector [x (8); ψ (4)] as ``CpgUnit``'s, in the same order, so a context
-can be set and read the same way. Python runs only when the API is called
-(a few hundred µs per call); the simulator's steps run no Python.
+and its run-time API (``SetFourierCoefficients``, ``SetGait``, ``SetPeriod``,
+``SetParams``, ``SetInitialState``, ``get_params``, ``ReflexTimeConstant``,
+``OscillatorPhases``, the port getters). Its continuous state is
+``CpgUnit``'s 12-vector [x (8); ψ (4)], in the same order. Python runs only
+when the API is called; the simulator's steps run no Python.
 
 Why a Diagram and not one LeafSystem
 ------------------------------------
-The only C++ LeafSystem that evaluates an arbitrary formula is
-``SymbolicVectorSystem``, and it is slow for this unit: it builds a
-symbolic Environment of every declared variable at each evaluation and walks
-expression trees without common-subexpression sharing. Measured here
-(min of 5, 4 units, explicit Euler at 1 ms): ≈0.05 µs per declared variable
-per evaluation and 0.1–0.25 µs per output expression (0.7 µs for one
-``if_then_else`` clamp); the unit needs ~150 run-time-changeable numbers,
-so one SymbolicVectorSystem costs 40–100 µs per evaluation, slower than the
-Python ``CpgUnit``. A Diagram of primitives costs ≈0.4 µs per subsystem per
-step plus the arithmetic, which is done by Eigen. ``MultilayerPerceptron``
-would do the tanh and the sin/cos in one system, but its weights are context
-parameters whose *default* is zero and cannot be changed, so every new
-context (e.g. a parent diagram's ``CreateDefaultContext``) would silently
-run a dead unit; every primitive used here instead keeps its run-time
-values in context parameters whose defaults are given at construction
-(``ConstantVectorSource``) or has no parameters at all, so a default context
-is a working unit on its target cycle, exactly like ``CpgUnit``'s.
+The only C++ LeafSystem that evaluates a formula is ``SymbolicVectorSystem``;
+it copies a symbolic Environment of *every* declared variable at each
+evaluation and walks expression trees without sharing subexpressions.
+Measured here (explicit Euler at 1 ms, min of 5): ≈0.05 µs per declared
+variable per evaluation, 0.1-0.25 µs per output expression, 0.7 µs for one
+``if_then_else`` clamp. The unit has ~150 run-time-changeable numbers, so one
+SymbolicVectorSystem costs tens of µs per evaluation, no faster than the
+Python unit. A primitive costs ≈0.27 µs per step even when idle (time
+propagation, cache invalidation, event collection) and its arithmetic runs
+in Eigen, so the fastest form found is 8 primitives:
 
-The formulation
----------------
-Everything ``CpgUnit`` computes is a sum of (function of time only) ×
-(function of the state and input that is linear in the run-time numbers):
-the blends are C¹ smoothsteps s(t) of time, and the outputs are linear in
-the blended coefficients. With the smoothstep of the coefficients s, of the
-network s_n and of the offsets s_o (ṡ their rates),
+* ``clock`` (SymbolicVectorSystem; 5 small expressions of the time and 7
+  parameters): the blend functions s = h01(u), ṡ, σ = d h10(u), σ̇ of the
+  coefficients (cpg_unit's cubic Hermite blends), s_n, s_n² of the network
+  and ṡ_o of the offsets, u = clamp((t - t0)/d). A SymbolicVectorSystem in a
+  continuous diagram must have a continuous state (Drake evaluates every
+  subsystem's derivatives), so it carries x_0; ``integrator`` (Integrator)
+  carries [x_1..x_7; ψ], and the clock comes first so the diagram's state
+  vector is in CpgUnit's order.
+* ``products`` (LinearTransformDensity, used as the bilinear map y = A w):
+  nψ_i (harmonic phases), s_n x, the products of the coefficient and the
+  network/offset blend functions, and ψ/2π.
+* ``mlp`` (MultilayerPerceptron, sin/cos input features): layer 1 is
+  h = tanh(W_s x + ΔW (s_n x)) = tanh(W(t) x) plus ε-scaled linear units
+  (tanh(ε v)/ε = v to 1e-16) for the Fourier patterns and their ψ-slopes
+  at the start values, changes and start rates of the coefficients; layer 2
+  gives the 112 nonzero entries of the matrix A(z) below. All the run-time
+  numbers (coefficients, W, α, τ, ω, offsets' rates, gains) are its weights.
+* ``combine`` (LinearTransformDensity): [ẋ; ψ̇; θ; θ̇] = A(z) β(t), β the
+  14 products of the blend functions.
+* ``router`` (Selector): all the wiring, ``storage`` (ConstantVectorSource):
+  zeros for the router and the run-time bookkeeping (targets and blends, as
+  numbers, so everything lives in the context), ``phase_wrap``
+  (WrapToSystem): the phase output, evaluated only when pulled.
 
-    ẋ  = τ(t) E(x, ψ) + (τα)(t) h + r q(t),   h = tanh(W(t) x),
-    ψ̇  = Ω(t) = ω(t) + 2π ṡ_o Δf,
-    θ  = P0 + s P1,
-    θ̇  = Ω(t) (Q0 + s Q1) + ṡ P1 + κ(t) (ẋ - r q(t)) + r,
+The formulation: with the blend functions above, everything ``CpgUnit``
+computes is a sum of (function of time) × (function of the state and input
+that is linear in the run-time numbers):
 
-with W(t) = W_s + s_n ΔW, τ(t) = τ_s + s_n Δτ, (τα)(t) quadratic in s_n,
-κ(t) = κ_s + s Δκ, q(t) the reflex gain 1/κ, and P0, P1, Q0, Q1, E linear
-in [1, x, sin nψ_i, cos nψ_i, h, r] with the start coefficients or their
-changes as weights. Expanding the products gives the 20 outputs
-[ẋ, ψ̇, θ, θ̇] as A(z) β(t): β is the 9-vector of time functions
-[1, s, ṡ, s_n, s_n², ṡ_o, s s_n, s s_n², s ṡ_o] and A(z) holds 68 "banks",
-each a linear functional of the features. The subsystems:
+    ẋ = τ(t) E + (τα)(t) h + r q(t),        ψ̇ = Ω(t) = ω(t) + 2π ḟ(t),
+    θ = P0 + s P1 + σ P2,
+    θ̇ = Ω(t) (Q0 + s Q1 + σ Q2) + ṡ P1 + σ̇ P2 + κ(t) (τ(t) E + (τα)(t) h) + r,
 
-* ``integrator`` (Integrator, 12): the state [x; ψ].
-* ``blend_clock`` (SymbolicVectorSystem, 7 outputs, 6 inputs + time): s, ṡ,
-  s_n, s_n², ṡ_o from the blend start times and 1/durations, which come
-  from the ``blend_timing`` ConstantVectorSource. This is the only symbolic
-  system, with 5 small expressions.
-* ``time_products`` (LinearTransformDensity used as y = A w, A and w both
-  inputs): W(t) = W_s + s_n ΔW, s s_n, s s_n², s ṡ_o and ψ/2π.
-* ``preactivation`` (LinearTransformDensity): W(t) x.
-* ``tanh`` (SymbolicVectorSystem, 8 inputs): h.
-* ``harmonics`` (Sine, input-driven): sin nψ_i and n cos nψ_i, n = 1..N.
-* ``banks`` (LinearTransformDensity): the 68 banks, a context-parameter
-  matrix (``bank_weights``) times the feature vector.
-* ``combine`` (LinearTransformDensity): [ẋ, ψ̇, θ, θ̇] = A(banks) β.
-* ``router`` (Selector): all the wiring (and zeros, from ``zeros``).
-* ``phase_wrap`` (WrapToSystem): the phase output, only evaluated if pulled.
-* ``storage`` (ConstantVectorSource, unconnected): the run-time
-  bookkeeping (targets and blends, as numbers) that the Python API reads
-  and writes, so that every value lives in the context.
-
-``LinearTransformDensity`` is Drake's only primitive that multiplies two
-signals (w_out = A w_in + b, A an input); it is used here as a plain
-bilinear map (its ``w_in`` port is documented for random inputs, but any
-vector source may feed it). Run-time changes rewrite the ConstantVectorSource
-parameters ``blend_timing``, ``network_weights``, ``bank_weights``,
-``phase_rates`` and ``storage`` in the given context.
+with E = -(1 + c) x + c cos ψ (the leak and Eq. 5), κ(t) = κ_s + s Δκ + σ κ̇_0,
+τ(t) and (τα)(t) polynomials in s_n, and P, Q linear in [1, x, cos nψ,
+sin nψ]. Expanding the products gives A(z) β(t).
 
 Equivalence with ``CpgUnit`` and its limits
 -------------------------------------------
-Outside blends the two units compute the same numbers (agreement ~1e-13 at
-random states, inputs and parameters; see tests/test_cpg_unit_fast.py).
-During blends the smoothsteps, the blended network (W, α, τ inside and
-outside the tanh), the offsets and the period are exact too. Two things are
-approximated, both only while the Fourier coefficients are blending:
+Outside blends, and through coefficient, period, network and gait blends
+(including the heading controller's mid-blend retargets), outputs and
+derivatives agree with ``CpgUnit`` to ~1e-14 (tests/test_cpg_unit_fast.py).
+The approximations, each continuous (the commands stay C¹ where CpgUnit's
+are):
 
-* The reflex gain q(t) = 1/κ(t) blends linearly in s between its end values
-  instead of being the reciprocal of the blended κ; its relative error is
-  at most (Δκ/κ)²/4 (6e-4 for a 5 % change of a_1) and it is zero when a_1
-  does not change or stays under ``reflex_gain_floor`` (the floor then
-  fixes κ, as in the walking k-library coefficients), and when r = 0.
-* κ blends linearly between the clamped end values. ``CpgUnit`` clamps the
-  blended a_1; the two differ only when a_1 crosses ±floor (``CpgUnit``'s
-  κ has a kink) or changes sign inside the floor band (``CpgUnit``'s κ and
-  θ jump by 2 floor (x_i - cos ψ_i); this unit stays continuous).
+* The reflex gain q(t) = 1/κ(t) is linear in (s, σ) with the end values and
+  the start slope exact, instead of the reciprocal of the blended κ: this
+  only matters while a coefficient blend changes |a_1| above
+  ``reflex_gain_floor`` (relative error ≤ (Δκ/κ)²/4) and the reflex is
+  nonzero. With the k-library coefficients every |a_1| is under the default
+  floor, so κ is fixed and the unit is exact. Knee of App. B (floor 0.05),
+  a_1 × 1.3 then a trot → walk change and 8 retargets, reflex 0.3 sin 7t:
+  max |Δθ| = 9e-5 rad, |Δθ̇| = 5e-3 rad/s over 3 s; 2e-15 with r = 0.
+* κ is affine between its end values along a blend (CpgUnit clamps the
+  blended |a_1| at the floor): they differ only while a blend crosses
+  |a_1| = floor.
+* The network's and the offsets' blends use their start values but not their
+  start rates: exact unless a gait/period change is made while another one
+  is still blending (the value stays continuous; the rate of ψ and of W
+  then restarts from zero, as CpgUnit's blends did before its retargets
+  became C¹; the phase lost is zero at the blend's end).
 
-The joint commands are therefore continuous through every change, as
-``CpgUnit``'s are. Other differences: the reflex input must be connected or
-fixed (``CpgUnit`` reads an unconnected one as zero), and a non-finite
-reflex propagates to the outputs instead of raising.
+Other differences: a context that Drake creates by itself (a parent
+diagram's ``CreateDefaultContext``) holds the primitives' defaults (zero MLP
+weights, NaN clock parameters), so its outputs are NaN until
+``SetInitialState``, ``InitializeContext`` or a run-time change is called on
+it (``FastCpgUnit.CreateDefaultContext`` is initialized; the walking diagram
+calls ``SetInitialState``); the reflex input must be connected or fixed
+(CpgUnit reads an unconnected one as zero); a non-finite reflex propagates
+instead of raising; a run-time change costs ~0.5 ms of Python (CpgUnit's
+~0.15 ms).
 
-Measured cost (scripts/bench_cpg_unit.py, 4 units, explicit Euler at 1 ms,
-outputs pulled every step by a discrete system, min of the repeats on this
-2-core machine): see ``BENCHMARK_NOTE`` below, filled in from the script.
+Measured cost (``python scripts/bench_cpg_unit.py``: 4 units, k-library trot,
+explicit Euler at 1 ms, the 32 commands pulled every step by a discrete
+system, medians of 5 × 2 s, on this shared 2-core machine, which other
+jobs were loading; the brief's profile had CpgUnit at 25-30 µs): Python
+CpgUnit 49.9 µs per unit per step, FastCpgUnit 11.3 µs (4.4x); another run
+54.7 and 15.8 µs (3.5x). With ``--steer`` (SetFourierCoefficients every
+0.1 s, 0.2 s transitions, as the heading controller) 70.2 and 22.1 µs: the
+~0.5 ms Python of each change, amortized, is then a third of the fast
+unit's cost. The ratio is the robust figure.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 from pydrake.common import RandomDistribution
@@ -124,21 +122,10 @@ from pydrake.systems.primitives import (ConstantVectorSource, Integrator,
                                         SelectorParams, SymbolicVectorSystem,
                                         WrapToSystem)
 
-from cpg_drake.cpg_unit import CpgParams
+from cpg_drake.cpg_unit import CpgParams, NeuronGains, NeuronSigns
 from cpg_drake.gaits import NUM_LEGS, Gait
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
 
-BENCHMARK_NOTE = """\
-python scripts/bench_cpg_unit.py (this machine, 2 shared cores):
-  see the script's output; the figures are reported in the module's
-  design note in the issue and in the script's docstring."""
-
-# Columns of the time basis β (the ``combine`` system's w).
-_B1, _BS, _BSD, _BN, _BN2, _BOD, _BSN, _BSN2, _BSOD = range(9)
-_NUM_BASIS = 9
-# Outputs of ``blend_clock``.
-_T1, _TINV2PI, _TS, _TSD, _TN, _TN2, _TOD = range(7)
-_NUM_CLOCK = 7
 # Rows of ``combine``'s output.
 _ROW_XDOT, _ROW_PSIDOT, _ROW_THETA, _ROW_THETADOT = 0, 8, 12, 16
 _NUM_ROWS = 20
@@ -147,38 +134,52 @@ _NUM_PACKED_NETWORK = NUM_NEURONS * NUM_NEURONS + 2 * NUM_NEURONS + 1
 
 # --- Blends: the same semantics as cpg_unit._Blend. ---
 
-def _BlendAt(start, end, t0, duration, t):
-    """(value, rate or None) of the C¹ smoothstep at time t."""
-    if duration <= 0.0 or t >= t0 + duration:
-        return end, None
-    if t <= t0:
-        return start, None
-    u = (t - t0) / duration
-    s = u * u * (3.0 - 2.0 * u)
-    ds = 6.0 * u * (1.0 - u) / duration
-    delta = end - start
-    return start + s * delta, ds * delta
+_SAME = dict(rtol=0.0, atol=1e-12)   # cpg_unit's "unchanged target" test
 
 
 @dataclasses.dataclass
 class _Blend:
+    """The cubic Hermite of cpg_unit._Blend (a zero start rate for None)."""
+
     start: np.ndarray
     end: np.ndarray
     t0: float = 0.0
     duration: float = 0.0
+    start_rate: np.ndarray | None = None
+
+    def Rate0(self):
+        return (np.zeros_like(self.start) if self.start_rate is None
+                else self.start_rate)
 
     def At(self, t):
-        return _BlendAt(self.start, self.end, self.t0, self.duration, t)
+        if self.duration <= 0.0 or t >= self.t0 + self.duration:
+            return self.end, None
+        if t <= self.t0:
+            return self.start, self.start_rate
+        d = self.duration
+        u = (t - self.t0) / d
+        h01 = u * u * (3.0 - 2.0 * u)
+        dh01 = 6.0 * u * (1.0 - u) / d
+        delta = self.end - self.start
+        value = self.start + h01 * delta
+        rate = dh01 * delta
+        if self.start_rate is not None:
+            h10 = u * (1.0 - u) ** 2
+            dh10 = (1.0 - u) * (1.0 - 3.0 * u) / d
+            value = value + (h10 * d) * self.start_rate
+            rate = rate + (dh10 * d) * self.start_rate
+        return value, rate
 
     def Retarget(self, end, t, duration) -> "_Blend":
-        """A blend from the value at t to ``end``; an unchanged target keeps
+        """From the value and rate at t to ``end``; an unchanged target keeps
         the running blend (cpg_unit._Retarget)."""
         end = np.asarray(end, dtype=float)
-        if np.array_equal(self.end, end):
+        if np.allclose(self.end, end, **_SAME):
             return self
-        current, _ = self.At(t)
+        current, rate = self.At(t)
         return _Blend(np.array(current, dtype=float, copy=True), end.copy(),
-                      float(t), float(duration))
+                      float(t), float(duration),
+                      None if rate is None else np.array(rate, copy=True))
 
 
 def _PackNetwork(network: RecurrentNetwork, period: float) -> np.ndarray:
@@ -193,9 +194,6 @@ def _UnpackNetwork(packed):
             packed[n * n + n:n * n + 2 * n], float(packed[-1]))
 
 
-def _Kappa(a1, floor):
-    return np.where(np.abs(a1) >= floor, a1,
-                    np.where(a1 < 0.0, -floor, floor))
 
 
 @dataclasses.dataclass
@@ -214,21 +212,17 @@ class _Book:
     offsets: _Blend             # values (4,)
     network: _Blend             # values: _PackNetwork
 
-    @staticmethod
-    def Size(num_harmonics: int) -> int:
-        nc = NUM_LEGS * (num_harmonics + 1)
-        return (2 * nc + 1 + NUM_LEGS + 4 + (4 * nc + 2) +
-                (2 * NUM_LEGS + 2) + (2 * _NUM_PACKED_NETWORK + 2))
-
     def Pack(self) -> np.ndarray:
-        c, o, n = self.coefficients, self.offsets, self.network
-        return np.concatenate([
-            self.a.ravel(), self.b.ravel(), [self.period],
-            self.phase_offsets, [self.network_id, self.regulation_gain,
-                                 self.reflex_gain_floor, self.transition_s],
-            c.start.ravel(), c.end.ravel(), [c.t0, c.duration],
-            o.start, o.end, [o.t0, o.duration],
-            n.start, n.end, [n.t0, n.duration]])
+        parts = [self.a.ravel(), self.b.ravel(), [self.period],
+                 self.phase_offsets, [self.network_id, self.regulation_gain,
+                                      self.reflex_gain_floor,
+                                      self.transition_s]]
+        for blend in (self.coefficients, self.offsets, self.network):
+            parts += [blend.start.ravel(), blend.end.ravel(),
+                      blend.Rate0().ravel(),
+                      [blend.t0, blend.duration,
+                       0.0 if blend.start_rate is None else 1.0]]
+        return np.concatenate(parts)
 
     @classmethod
     def Unpack(cls, v: np.ndarray, num_harmonics: int) -> "_Book":
@@ -247,28 +241,38 @@ class _Book:
         period = float(Take(1)[0])
         offsets = Take(NUM_LEGS)
         nid, c, floor, ts = Take(4)
-        cs = Take(2 * nc).reshape((2,) + shape)
-        ce = Take(2 * nc).reshape((2,) + shape)
-        ct0, cd = Take(2)
-        fs, fe = Take(NUM_LEGS), Take(NUM_LEGS)
-        ot0, od = Take(2)
-        ps, pe = Take(_NUM_PACKED_NETWORK), Take(_NUM_PACKED_NETWORK)
-        nt0, nd = Take(2)
+        def Blend(size, shape):
+            start, end, rate = (Take(size).reshape(shape) for _ in range(3))
+            t0, d, has_rate = Take(3)
+            return _Blend(start, end, float(t0), float(d),
+                          rate if has_rate else None)
+
+        coefficients = Blend(2 * nc, (2,) + shape)
+        offsets_blend = Blend(NUM_LEGS, (NUM_LEGS,))
+        network = Blend(_NUM_PACKED_NETWORK, (_NUM_PACKED_NETWORK,))
         return cls(a=a, b=b, period=period, phase_offsets=offsets,
                    network_id=int(round(nid)), regulation_gain=float(c),
                    reflex_gain_floor=float(floor), transition_s=float(ts),
-                   coefficients=_Blend(cs, ce, float(ct0), float(cd)),
-                   offsets=_Blend(fs, fe, float(ot0), float(od)),
-                   network=_Blend(ps, pe, float(nt0), float(nd)))
+                   coefficients=coefficients, offsets=offsets_blend,
+                   network=network)
 
 
 # --- The index layout of the primitives, fixed by N. ---
 
 _EPSILON = 1e-8   # tanh(ε v)/ε = v (1 - (ε v)²/3 + ...): exact to ~1e-16
 
+# The time basis β, ``combine``'s w: products of a coefficient factor
+# (1, s, σ) and a network/offset factor (1, s_n, s_n², ṡ_o), plus ṡ and σ̇.
+_COEF_FACTORS = ("1", "s", "sig")
+_NET_FACTORS = ("1", "sn", "sn2", "od")
+_BASIS = [(c, n) for n in _NET_FACTORS for c in _COEF_FACTORS] + \
+    [("sd", "1"), ("sigd", "1")]
+_COL = {key: k for k, key in enumerate(_BASIS)}
+_NUM_BASIS = len(_BASIS)
+
 
 class _Layout:
-    """Feature, unit, bank and routing indices for N harmonics."""
+    """Feature, unit, output and routing indices for N harmonics."""
 
     def __init__(self, num_harmonics: int):
         N = self.N = num_harmonics
@@ -289,114 +293,118 @@ class _Layout:
         self.FR = NUM_NEURONS + 2 * L * N
         self.FSX = self.FR + L
         self.num_features = self.FSX + NUM_NEURONS
-        # Hidden (tanh) units: h = tanh(W(t) x), then ε-scaled linear units.
+        # Hidden (tanh) units: h = tanh(W(t) x), then ε-scaled linear units:
+        # E (the leak and regulation), the pattern P and its ψ-slope Q for
+        # the start, change and start rate of the coefficients, and r.
         names = [("h", NUM_NEURONS), ("E", NUM_NEURONS), ("P0", L),
-                 ("P1", L), ("Q0", L), ("Q1", L), ("r", L)]
+                 ("P1", L), ("P2", L), ("Q0", L), ("Q1", L), ("Q2", L),
+                 ("r", L)]
         self.unit = {}
         k = 0
         for name, size in names:
             self.unit[name] = np.arange(k, k + size)
             k += size
         self.num_hidden = k
-        # MLP outputs: the banks, then the phase rates [ω, Δω, 2π Δf].
-        names = [("xdot_1", 8), ("xdot_n", 8), ("xdot_n2", 8), ("xdot_s", 4),
-                 ("P0", 4), ("P1", 4), ("td_1", 4), ("td_s", 4),
-                 ("td_n", 4), ("td_n2", 4), ("td_od", 4), ("td_sn", 4),
-                 ("td_sn2", 4), ("td_sod", 4), ("rates", 2 + L)]
-        self.bank = {}
-        k = 0
-        for name, size in names:
-            self.bank[name] = np.arange(k, k + size)
-            k += size
-        self.num_outputs = k
-        # ``combine``'s A (20 x 9, column-major): entry -> MLP output.
-        self.main_entries = []   # (row, col, mlp output index)
-        b = self.bank
+        self.linear_units = np.arange(NUM_NEURONS, k)
+        # MLP outputs: one per nonzero entry (row, column) of ``combine``'s
+        # A, in this order.
+        self.entries = []
         for j in range(NUM_NEURONS):
-            r = _ROW_XDOT + j
-            self.main_entries += [(r, _B1, b["xdot_1"][j]),
-                                  (r, _BN, b["xdot_n"][j]),
-                                  (r, _BN2, b["xdot_n2"][j])]
+            self.entries += [(_ROW_XDOT + j, _COL["1", n])
+                             for n in ("1", "sn", "sn2")]
             if j < L:
-                self.main_entries.append((r, _BS, b["xdot_s"][j]))
+                self.entries += [(_ROW_XDOT + j, _COL[c, "1"])
+                                 for c in ("s", "sig")]
         for i in range(L):
-            r = _ROW_PSIDOT + i
-            self.main_entries += [(r, _B1, b["rates"][0]),
-                                  (r, _BN, b["rates"][1]),
-                                  (r, _BOD, b["rates"][2 + i])]
-            r = _ROW_THETA + i
-            self.main_entries += [(r, _B1, b["P0"][i]), (r, _BS, b["P1"][i])]
-            r = _ROW_THETADOT + i
-            for col, name in ((_B1, "td_1"), (_BS, "td_s"), (_BSD, "P1"),
-                              (_BN, "td_n"), (_BN2, "td_n2"),
-                              (_BOD, "td_od"), (_BSN, "td_sn"),
-                              (_BSN2, "td_sn2"), (_BSOD, "td_sod")):
-                self.main_entries.append((r, col, b[name][i]))
-        # ``products``: w = [1, 2, .., N, 1/2π, s_n, s]; rows: nψ (4N),
-        # s_n x (8), s s_n, s s_n², s ṡ_o, ψ/2π (4).
-        self.PW_N = 0               # column of harmonic n is n - 1
+            self.entries += [(_ROW_PSIDOT + i, _COL["1", n])
+                             for n in ("1", "sn", "od")]
+            self.entries += [(_ROW_THETA + i, _COL[c, "1"])
+                             for c in _COEF_FACTORS]
+            self.entries += [(_ROW_THETADOT + i, k) for k in range(_NUM_BASIS)]
+        self.output = {e: k for k, e in enumerate(self.entries)}
+        self.num_outputs = len(self.entries)
+        self.out_table = np.full((_NUM_ROWS, _NUM_BASIS), -1, dtype=int)
+        for (row, col), k in self.output.items():
+            self.out_table[row, col] = k
+        # ``products``: w = [1, 2, .., N, 1/2π, s_n, s, σ]; rows: nψ (4N),
+        # s_n x (8), s and σ times (s_n, s_n², ṡ_o), ψ/2π (4).
         self.PW_INV2PI = N
         self.PW_SN = N + 1
         self.PW_S = N + 2
-        self.num_pcols = N + 3
+        self.PW_SIG = N + 3
+        self.num_pcols = N + 4
         self.PR_HARM = 0
         self.PR_SNX = L * N
-        self.PR_SSN = self.PR_SNX + NUM_NEURONS
-        self.PR_SSN2 = self.PR_SSN + 1
-        self.PR_SSOD = self.PR_SSN + 2
-        self.PR_PHASE = self.PR_SSN + 3
-        self.num_prows = self.PR_PHASE + L
-        # ``clock`` outputs: x_0, 1, 2, .., N, 1/2π, s, ṡ, s_n, s_n², ṡ_o.
+        self.PR_PROD = self.PR_SNX + NUM_NEURONS    # (c, n) for c in s, σ
+        self.prod_rows = {}
+        k = self.PR_PROD
+        for c in ("s", "sig"):
+            for nf in ("sn", "sn2", "od"):
+                self.prod_rows[c, nf] = k
+                k += 1
+        self.PR_PHASE = k
+        self.num_prows = k + L
+        # ``clock`` outputs: x_0, 1, 2, .., N, 1/2π, then the time functions.
         self.C_X0 = 0
         self.C_N = 1                # constant n at C_N + n - 1
         self.C_INV2PI = 1 + N
-        self.C_S = self.C_INV2PI + 1
-        self.C_SD = self.C_S + 1
-        self.C_SN = self.C_S + 2
-        self.C_SN2 = self.C_S + 3
-        self.C_OD = self.C_S + 4
-        self.num_clock = self.C_OD + 1
-        self.num_params = (self.num_hidden * (self.num_features + 1) +
-                           self.num_outputs * (self.num_hidden + 1))
+        names = ("s", "sd", "sig", "sigd", "sn", "sn2", "od")
+        self.C = {name: self.C_INV2PI + 1 + k for k, name in enumerate(names)}
+        self.num_clock = self.C_INV2PI + 1 + len(names)
 
 
-def _Compile(book: _Book, layout: _Layout):
+def _Compile(book: _Book, layout: _Layout, signs):
     """The run-time parameters of the primitives for ``book``.
 
-    Returns (clock parameters (6,), MLP parameters).
+    Returns (clock parameters (7,), MLP parameters).
     """
     L = NUM_LEGS
     c = book.regulation_gain
     floor = book.reflex_gain_floor
-    timing = np.zeros(6)
+    timing = np.zeros(7)
 
-    def Parts(blend: _Blend, k):
+    def Parts(blend: _Blend):
+        """(start, change, start rate, t0, duration) of a blend."""
         if blend.duration > 0.0:
-            timing[2 * k] = blend.t0
-            timing[2 * k + 1] = 1.0 / blend.duration
-            return blend.start, blend.end - blend.start
+            return (blend.start, blend.end - blend.start, blend.Rate0(),
+                    blend.t0, blend.duration)
         # An instant change: the end value holds from the start.
-        return blend.end, np.zeros_like(blend.end)
+        zero = np.zeros_like(blend.end)
+        return blend.end, zero, zero, 0.0, 0.0
 
-    coef_s, coef_d = Parts(book.coefficients, 0)
-    net_s, net_d = Parts(book.network, 1)
-    _, off_d = Parts(book.offsets, 2)
+    coef_s, coef_d, coef_r, t0, d = Parts(book.coefficients)
+    timing[0:3] = t0, (1.0 / d if d > 0 else 0.0), d
+    # The network's and the offsets' start rates (nonzero only when they
+    # are retargeted mid-blend) are left out: see the module docstring.
+    net_s, net_d, _, t0, d = Parts(book.network)
+    timing[3:5] = t0, (1.0 / d if d > 0 else 0.0)
+    _, off_d, _, t0, d = Parts(book.offsets)
+    timing[5:7] = t0, (1.0 / d if d > 0 else 0.0)
 
     a_s, b_s = coef_s[0], coef_s[1]
     da, db = coef_d[0], coef_d[1]
-    kappa_s = _Kappa(a_s[:, 1], floor)
-    kappa_e = _Kappa(a_s[:, 1] + da[:, 1], floor)
+    ra, rb = coef_r[0], coef_r[1]
+    a1 = a_s[:, 1]
+    kappa_s = NeuronGains(a1, floor, signs)
+    kappa_e = NeuronGains(a1 + da[:, 1], floor, signs)
     dkappa = kappa_e - kappa_s
-    rho = 1.0 / kappa_e - 1.0 / kappa_s
+    rkappa = np.where(np.abs(a1) >= floor, signs * np.sign(a1) * ra[:, 1],
+                      0.0)
+    kappa = {"1": kappa_s, "s": dkappa, "sig": rkappa}
+    # The reflex gain 1/κ, linear in (s, σ) with the end values and the
+    # start slope exact.
+    gain = {"1": 1.0 / kappa_s, "s": 1.0 / kappa_e - 1.0 / kappa_s,
+            "sig": -rkappa / kappa_s ** 2}
     W_s, alpha_s, tau_s, omega_s = _UnpackNetwork(net_s)
     dW, dalpha, dtau, domega = _UnpackNetwork(net_d)
-    ta0 = tau_s * alpha_s
-    ta1 = tau_s * dalpha + dtau * alpha_s
-    ta2 = dtau * dalpha
+    tau = {"1": tau_s, "sn": dtau}
+    ta = {"1": tau_s * alpha_s, "sn": tau_s * dalpha + dtau * alpha_s,
+          "sn2": dtau * dalpha}
+    omega = {"1": np.full(L, omega_s), "sn": np.full(L, domega),
+             "od": 2.0 * np.pi * off_d}
 
     lay = layout
     U = lay.unit
-    eps = _EPSILON
     legs = np.arange(L)
     neurons = np.arange(NUM_NEURONS)
     n = lay.n
@@ -413,66 +421,60 @@ def _Compile(book: _Book, layout: _Layout):
     W1[U["E"], lay.FX + neurons] = -(1.0 + creg)
     W1[U["E"][:L], cos1] = c
 
-    def Pattern(rows, a, b, kappa):
+    def Pattern(rows, a, b, k):
         """a0 + Σ (a_n cos nψ + b_n sin nψ) + κ (x - cos ψ), per leg."""
         b1[rows] = a[:, 0]
         W1[rows[:, None], lay.cos_idx] = a[:, 1:]
         W1[rows[:, None], lay.sin_idx] = b[:, 1:]
-        W1[rows, lay.FX + legs] += kappa
-        W1[rows, cos1] -= kappa
+        W1[rows, lay.FX + legs] += k
+        W1[rows, cos1] -= k
 
-    def Slope(rows, a, b, kappa):
+    def Slope(rows, a, b, k):
         """Σ n (b_n cos nψ - a_n sin nψ) + κ sin ψ, per leg."""
         W1[rows[:, None], lay.cos_idx] = n * b[:, 1:]
         W1[rows[:, None], lay.sin_idx] = -n * a[:, 1:]
-        W1[rows, sin1] += kappa
+        W1[rows, sin1] += k
 
-    Pattern(U["P0"], a_s, b_s, kappa_s)
-    Pattern(U["P1"], da, db, dkappa)
-    Slope(U["Q0"], a_s, b_s, kappa_s)
-    Slope(U["Q1"], da, db, dkappa)
+    for tag, (a, b) in zip("012", ((a_s, b_s), (da, db), (ra, rb))):
+        k = kappa[_COEF_FACTORS[int(tag)]]
+        Pattern(U["P" + tag], a, b, k)
+        Slope(U["Q" + tag], a, b, k)
     W1[U["r"], lay.FR + legs] = 1.0
-    lin = np.concatenate([U[k] for k in ("E", "P0", "P1", "Q0", "Q1", "r")])
-    W1[lin] *= eps
-    b1[lin] *= eps
+    lin = lay.linear_units
+    W1[lin] *= _EPSILON
+    b1[lin] *= _EPSILON
 
-    # Layer 2: the banks, linear in h and the (unscaled) linear units.
+    # Layer 2: each entry of A is linear in h and the linear units.
     W2 = np.zeros((lay.num_outputs, lay.num_hidden))
     b2 = np.zeros(lay.num_outputs)
-    B = lay.bank
+    table = lay.out_table
+
+    def Add(rows, col, units, weights):
+        W2[table[rows, col], units] += weights
+
     iE, ih, ir = U["E"], U["h"], U["r"]
-    iEl, ihl = iE[:L], ih[:L]
-
-    W2[B["xdot_1"], iE] = tau_s
-    W2[B["xdot_1"], ih] = ta0
-    W2[B["xdot_1"][:L], ir] = 1.0 / kappa_s
-    W2[B["xdot_n"], iE] = dtau
-    W2[B["xdot_n"], ih] = ta1
-    W2[B["xdot_n2"], ih] = ta2
-    W2[B["xdot_s"], ir] = rho
-    W2[B["P0"], U["P0"]] = 1.0
-    W2[B["P1"], U["P1"]] = 1.0
-    two_pi_df = 2.0 * np.pi * off_d
-
-    def Td(name, q_unit, q_scale, e_scale=None, h_scale=None):
-        rows = B[name]
-        W2[rows, q_unit] = q_scale
-        if e_scale is not None:
-            W2[rows, iEl] = e_scale
-        if h_scale is not None:
-            W2[rows, ihl] = h_scale
-
-    Td("td_1", U["Q0"], omega_s, kappa_s * tau_s[:L], kappa_s * ta0[:L])
-    W2[B["td_1"], ir] = 1.0
-    Td("td_s", U["Q1"], omega_s, dkappa * tau_s[:L], dkappa * ta0[:L])
-    Td("td_n", U["Q0"], domega, kappa_s * dtau[:L], kappa_s * ta1[:L])
-    Td("td_n2", U["Q0"], 0.0, None, kappa_s * ta2[:L])
-    Td("td_od", U["Q0"], two_pi_df)
-    Td("td_sn", U["Q1"], domega, dkappa * dtau[:L], dkappa * ta1[:L])
-    Td("td_sn2", U["Q1"], 0.0, None, dkappa * ta2[:L])
-    Td("td_sod", U["Q1"], two_pi_df)
-    b2[B["rates"]] = np.concatenate([[omega_s, domega], two_pi_df])
-    W2[:, lin] /= eps
+    xr = _ROW_XDOT + neurons
+    for nf, v in tau.items():                        # ẋ: τ(t) E
+        Add(xr, _COL["1", nf], iE, v)
+    for nf, v in ta.items():                         # (τα)(t) h
+        Add(xr, _COL["1", nf], ih, v)
+    for cf, v in gain.items():                       # r q(t)
+        Add(xr[:L], _COL[cf, "1"], ir, v)
+    for nf in ("1", "sn", "od"):                     # ψ̇ = Ω(t)
+        b2[table[_ROW_PSIDOT + legs, _COL["1", nf]]] = omega[nf]
+    tr = _ROW_THETADOT + legs
+    for k, cf in enumerate(_COEF_FACTORS):
+        Add(_ROW_THETA + legs, _COL[cf, "1"], U[f"P{k}"], 1.0)  # θ
+        for nf, w in omega.items():                  # θ̇: Ω (Q0 + s Q1 + σ Q2)
+            Add(tr, _COL[cf, nf], U[f"Q{k}"], w)
+        for nf, v in tau.items():                    # κ τ E
+            Add(tr, _COL[cf, nf], iE[:L], kappa[cf] * v[:L])
+        for nf, v in ta.items():                     # κ (τα) h
+            Add(tr, _COL[cf, nf], ih[:L], kappa[cf] * v[:L])
+    Add(tr, _COL["sd", "1"], U["P1"], 1.0)           # ṡ P1 + σ̇ P2
+    Add(tr, _COL["sigd", "1"], U["P2"], 1.0)
+    Add(tr, _COL["1", "1"], ir, 1.0)                 # + r
+    W2[:, lin] /= _EPSILON
     mlp = np.concatenate([W1.ravel(order="F"), b1, W2.ravel(order="F"), b2])
     return timing, mlp
 
@@ -520,6 +522,8 @@ class FastCpgUnit(Diagram):
         super().__init__()
         N = self._num_harmonics = params.num_harmonics
         self._layout = lay = _Layout(N)
+        # κ's signs are fixed when the unit is built, as in CpgUnit.
+        self._signs = NeuronSigns(params.a[:, 1])
         self._networks: list[RecurrentNetwork] = []
         book = self._BookFromParams(params)
         L = NUM_LEGS
@@ -535,29 +539,34 @@ class FastCpgUnit(Diagram):
         t = Variable("t")
         x0 = MakeVectorVariable(1, "x0")
         x0dot = MakeVectorVariable(1, "x0dot")
-        p = MakeVectorVariable(6, "blend")
+        p = MakeVectorVariable(7, "blend")   # t0, 1/d, d; t0, 1/d; t0, 1/d
 
-        def Ramp(k):
+        def Ramp(t0, inv_d):
             # Written so that the default (NaN) parameters give NaN.
-            return sym_min(sym_max((t - p[2 * k]) * p[2 * k + 1], 0.0), 1.0)
+            return sym_min(sym_max((t - t0) * inv_d, 0.0), 1.0)
 
-        uc, un, uo = Ramp(0), Ramp(1), Ramp(2)
+        uc, un, uo = Ramp(p[0], p[1]), Ramp(p[3], p[4]), Ramp(p[5], p[6])
         s_n = un * un * (3.0 - 2.0 * un)
+        C = lay.C
         out = [None] * lay.num_clock
         out[lay.C_X0] = x0[0] + 0.0
         for k in range(N):
             out[lay.C_N + k] = 0.0 * t + float(k + 1)
         out[lay.C_INV2PI] = 0.0 * t + 1.0 / (2.0 * np.pi)
-        out[lay.C_S] = uc * uc * (3.0 - 2.0 * uc)
-        out[lay.C_SD] = 6.0 * uc * (1.0 - uc) * p[1]
-        out[lay.C_SN] = s_n
-        out[lay.C_SN2] = s_n * s_n
-        out[lay.C_OD] = 6.0 * uo * (1.0 - uo) * p[5]
+        # The coefficients' Hermite blend: s = h01(u), σ = d h10(u).
+        out[C["s"]] = uc * uc * (3.0 - 2.0 * uc)
+        out[C["sd"]] = 6.0 * uc * (1.0 - uc) * p[1]
+        out[C["sig"]] = uc * (1.0 - uc) * (1.0 - uc) * p[2]
+        out[C["sigd"]] = (1.0 - uc) * (1.0 - 3.0 * uc)
+        out[C["sn"]] = s_n
+        out[C["sn2"]] = s_n * s_n
+        out[C["od"]] = 6.0 * uo * (1.0 - uo) * p[6]
         clock = self._clock = Add("clock", SymbolicVectorSystem(
             time=t, state=x0, input=x0dot, parameter=p,
             dynamics=x0dot, output=out))
         integrator = self._integrator = Add("integrator", Integrator(11))
-        z0 = _InitialState(params.period, params.phase_offsets, 0.0)
+        z0 = self._default_state = _InitialState(
+            params.period, params.phase_offsets, 0.0)
         integrator.set_default_integral_value(z0[1:])
         num_zeros = max(_NUM_ROWS * _NUM_BASIS,
                         lay.num_prows * lay.num_pcols)
@@ -589,32 +598,33 @@ class FastCpgUnit(Diagram):
         A_p = [None] * (rows * cols)
         for i in range(L):
             for k in range(N):
-                A_p[(lay.PW_N + k) * rows + lay.PR_HARM + i * N + k] = PSI[i]
+                A_p[k * rows + lay.PR_HARM + i * N + k] = PSI[i]
             A_p[lay.PW_INV2PI * rows + lay.PR_PHASE + i] = PSI[i]
         for k in range(NUM_NEURONS):
             A_p[lay.PW_SN * rows + lay.PR_SNX + k] = X[k]
-        A_p[lay.PW_S * rows + lay.PR_SSN] = (IC, lay.C_SN)
-        A_p[lay.PW_S * rows + lay.PR_SSN2] = (IC, lay.C_SN2)
-        A_p[lay.PW_S * rows + lay.PR_SSOD] = (IC, lay.C_OD)
+        for (cf, nf), row in lay.prod_rows.items():
+            col = lay.PW_S if cf == "s" else lay.PW_SIG
+            A_p[col * rows + row] = (IC, lay.C[nf])
         w_p = ([(IC, lay.C_N + k) for k in range(N)] +
-               [(IC, lay.C_INV2PI), (IC, lay.C_SN), (IC, lay.C_S)])
+               [(IC, lay.C_INV2PI), (IC, lay.C["sn"]), (IC, lay.C["s"]),
+                (IC, lay.C["sig"])])
         mlp_in = (X +
                   [(IP, lay.PR_HARM + j) for j in range(L * N)] +
                   [(IR, i) for i in range(L)] +
                   [(IP, lay.PR_SNX + k) for k in range(NUM_NEURONS)])
         A_main = [None] * (_NUM_ROWS * _NUM_BASIS)
-        for row, col, k in lay.main_entries:
+        for (row, col), k in lay.output.items():
             A_main[col * _NUM_ROWS + row] = (IM, k)
         w_main = [None] * _NUM_BASIS
-        w_main[_B1] = (IC, lay.C_N)            # the constant 1
-        w_main[_BS] = (IC, lay.C_S)
-        w_main[_BSD] = (IC, lay.C_SD)
-        w_main[_BN] = (IC, lay.C_SN)
-        w_main[_BN2] = (IC, lay.C_SN2)
-        w_main[_BOD] = (IC, lay.C_OD)
-        w_main[_BSN] = (IP, lay.PR_SSN)
-        w_main[_BSN2] = (IP, lay.PR_SSN2)
-        w_main[_BSOD] = (IP, lay.PR_SSOD)
+        for (cf, nf), col in _COL.items():
+            if (cf, nf) == ("1", "1"):
+                w_main[col] = (IC, lay.C_N)          # the constant 1
+            elif nf == "1":
+                w_main[col] = (IC, lay.C[cf])
+            elif cf == "1":
+                w_main[col] = (IC, lay.C[nf])
+            else:
+                w_main[col] = (IP, lay.prod_rows[cf, nf])
         outputs = [
             ("A_products", A_p),
             ("w_products", w_p),
@@ -660,6 +670,8 @@ class FastCpgUnit(Diagram):
         """A default context, initialized (see ``InitializeContext``)."""
         context = super().CreateDefaultContext()
         self.InitializeContext(context)
+        # The clock's x_0 defaults to 0: start on the cycle, as CpgUnit does.
+        context.SetContinuousState(self._default_state)
         return context
 
     def InitializeContext(self, context) -> None:
@@ -731,7 +743,7 @@ class FastCpgUnit(Diagram):
         return _Book.Unpack(v[self._storage_offset:], self._num_harmonics)
 
     def _Write(self, context, book: _Book) -> None:
-        timing, mlp = _Compile(book, self._layout)
+        timing, mlp = _Compile(book, self._layout, self._signs)
         aux = self._aux.get_mutable_source_value(self._Sub(self._aux, context))
         aux.get_mutable_value()[self._storage_offset:] = book.Pack()
         self._Sub(self._clock, context).get_mutable_numeric_parameter(
@@ -787,7 +799,7 @@ class FastCpgUnit(Diagram):
             raise ValueError(f"transition_s must be >= 0, got {d!r}")
         current, _ = book.offsets.At(t)
         offsets = np.asarray(params.phase_offsets, dtype=float)
-        if not np.array_equal(offsets, book.offsets.end):
+        if not np.allclose(offsets, book.offsets.end, **_SAME):
             offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
         new = self._BookFromParams(params)
         new.coefficients = book.coefficients.Retarget(
