@@ -1,0 +1,127 @@
+"""The example scripts in scripts/ run in their quick modes (so they are kept
+working as the library changes). Each is imported from its file and its
+``main(argv)`` called in-process."""
+
+import importlib.util
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def _Load(name):
+    """Imports scripts/<name>.py as a module."""
+    path = SCRIPTS / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"_script_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("name", ["build_diagram", "run_scenario",
+                                  "train_gait"])
+def test_script_has_usage_docstring_and_help(name, capsys):
+    module = _Load(name)
+    assert module.__doc__ and f"scripts/{name}.py" in module.__doc__
+    with pytest.raises(SystemExit) as e:
+        module.main(["--help"])
+    assert e.value.code == 0
+    assert "usage" in capsys.readouterr().out.lower()
+
+
+def test_build_diagram_lists_systems_ports_and_writes_dot(tmp_path, capsys):
+    module = _Load("build_diagram")
+    dot = tmp_path / "quadruped.dot"
+    assert module.main(["--scenario", "flat_trot", "--no-loggers",
+                        "--dot", str(dot)]) == 0
+    out = capsys.readouterr().out
+    for system in ("plant (MultibodyPlant)", "cpg_knee (CpgUnit)",
+                   "state_analysis (StateAnalysisObserver)",
+                   "reflex_sum (Adder)"):
+        assert system in out
+    assert "in  reflex [4] <- reflex_per_joint_type.y2" in out
+    assert "out neurons [8]" in out
+    assert "VectorLogSink" not in out
+    text = dot.read_text()
+    assert text.lstrip().startswith("digraph") and "cpg_knee" in text
+
+
+def test_build_diagram_png(tmp_path, capsys):
+    module = _Load("build_diagram")
+    png = tmp_path / "quadruped.png"
+    status = module.main(["--scenario", "rock_bars", "--png", str(png)])
+    if shutil.which("dot"):
+        assert status == 0
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    else:  # Graphviz is optional: a clear message and status 1.
+        assert status == 1
+        assert "dot" in capsys.readouterr().err
+
+
+def test_build_diagram_rejects_unknown_scenario(capsys):
+    module = _Load("build_diagram")
+    assert module.main(["--scenario", "no_such_scenario"]) == 2
+    assert "no_such_scenario" in capsys.readouterr().err
+
+
+def test_run_scenario_short_run_with_overrides(tmp_path, capsys):
+    module = _Load("run_scenario")
+    metrics_file = tmp_path / "metrics.json"
+    status = module.main([
+        "--scenario", "flat_walk", "--duration", "0.5", "--no-criteria",
+        "--scenario-text", "{speed_mps: 0.3}",
+        "--set", "reflexes.collision.enabled=false",
+        "--set", "heading.enabled=false",
+        "--json", str(metrics_file)])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "success" in out and "max_abs_roll_deg" in out
+    metrics = json.loads(metrics_file.read_text())
+    assert metrics["success"] and metrics["sim_time_s"] == pytest.approx(0.5)
+    assert metrics["gait"] == "walk"
+    assert metrics["commanded_speed_mps"] == pytest.approx(0.3)
+
+
+def test_run_scenario_make_scenario_applies_overrides_in_order():
+    module = _Load("run_scenario")
+    s = module.MakeScenario(
+        "push_2000N", "{speed_mps: 0.5}",
+        ["pushes[0].force_N=1500", "reflexes.rpy.enabled=false",
+         "speed_mps=0.8"], duration=5.0, no_criteria=True)
+    assert s.speed_mps == pytest.approx(0.8)
+    assert s.pushes[0].force_N == pytest.approx(1500.0)
+    assert not s.reflexes.rpy.enabled and s.reflexes.collision.enabled
+    assert s.duration_s == pytest.approx(5.0)
+    assert s.criteria.min_progress_ratio == 0.0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--set", "no_such_field=1"], "no_such_field"),
+    (["--set", "speed_mps"], "FIELD=VALUE"),
+    (["--scenario", "no_such_scenario"], "no_such_scenario"),
+    (["--set", "speed_mps=99"], "speed_mps"),
+])
+def test_run_scenario_bad_input_is_one_error_line(argv, message, capsys):
+    module = _Load("run_scenario")
+    assert module.main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_train_gait_quick_prints_cycle_and_floquet(tmp_path, capsys):
+    module = _Load("train_gait")
+    out_file = tmp_path / "pronk.json"
+    assert module.main(["--gait", "pronk", "--quick", "--iterations", "60",
+                        "--out", str(out_file)]) == 0
+    out = capsys.readouterr().out
+    assert "limit cycle: period" in out
+    assert "Floquet multipliers" in out and "Eq. 5 regulation" in out
+    saved = json.loads(out_file.read_text())
+    assert saved["gait"] == "pronk" and len(saved["W"]) == 8
+    assert saved["training"]["iterations"] == 60
+    assert len(saved["floquet_multipliers_abs"]) == 8
