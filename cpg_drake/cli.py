@@ -6,6 +6,7 @@
     cpg-drake perturb [--out DIR]      the §II-C experiment (Fig. 3)
     cpg-drake bench [--out FILE]       controller cost vs the physics floor
     cpg-drake sweep SWEEP.yaml         a grid or random sample of runs
+    cpg-drake ablation [--out DIR]     the trials with each reflex on/off
     cpg-drake train --gait G [--out F] RTRL training of one gait network
     cpg-drake gaits                    Table I and the shipped networks
 
@@ -204,6 +205,20 @@ def _Bench(args) -> int:
     return 0
 
 
+def _Ablation(args) -> int:
+    import yaml
+    from cpg_drake.ablation import RunAblation
+    overrides = yaml.safe_load(args.overrides) if args.overrides else None
+    if overrides is not None and not isinstance(overrides, dict):
+        raise CliError("--overrides must be a YAML mapping")
+    result = RunAblation(args.out, args.trials, args.workers, overrides,
+                         progress=not args.no_progress)
+    from cpg_drake.ablation import FormatAblation
+    print(FormatAblation(result))
+    print(f"wrote {Path(args.out) / 'ablation.json'} and ablation.md")
+    return 0
+
+
 def _AddScenarioArgs(p):
     p.add_argument("--scenario", help="a named scenario (cpg-drake "
                                       "scenarios lists them)")
@@ -241,6 +256,17 @@ def MakeParser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--out", help="write the figures as JSON here")
     p.set_defaults(func=_Bench)
+
+    p = sub.add_parser("ablation", help="the paper's trials with each "
+                                        "reflex on and off")
+    p.add_argument("--trials", nargs="+",
+                   default=["slope_12deg", "push_2000N", "rock_bars"])
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--out", default="out/ablation")
+    p.add_argument("--overrides", help="YAML applied to every run, e.g. "
+                                       "'{duration_s: 2}'")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_Ablation)
 
     p = sub.add_parser("scenarios", help="list the named scenarios")
     p.add_argument("--scenario-file")

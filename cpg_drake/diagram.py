@@ -168,7 +168,8 @@ def MakeCpgParams(gait: str, speed: float, step_height: float,
 def AddCpgController(builder: DiagramBuilder, plant, indices:
                      QuadrupedIndices, params: list[CpgParams],
                      connect_zero_reflexes: bool = True,
-                     robot_config=None) -> list:
+                     robot_config=None, implementation: str = "python"
+                     ) -> list:
     """Adds one CpgUnit per joint type and wires their outputs into the
     plant's desired-state input port.
 
@@ -184,7 +185,14 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
     if len(params) != len(JOINT_TYPES):
         raise ValueError(f"AddCpgController needs one CpgParams per joint "
                          f"type {JOINT_TYPES}, got {len(params)}")
-    units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
+    if implementation == "fast":
+        from cpg_drake.cpg_unit_fast import MakeFastCpgUnit as Make
+    elif implementation == "python":
+        Make = CpgUnit
+    else:
+        raise ValueError(f"Unknown CPG implementation {implementation!r}; "
+                         f"use 'python' or 'fast'")
+    units = [builder.AddNamedSystem(f"cpg_{joint}", Make(p, joint))
              for joint, p in zip(JOINT_TYPES, params)]
     mux = builder.AddNamedSystem(
         "cpg_desired_state", Multiplexer([NUM_LEGS] * (2 * len(units))))
@@ -354,7 +362,8 @@ class QuadrupedDiagram:
         return logs
 
     def SetInitialState(self, root_context, scenario) -> None:
-        """The robot at rest in the CPG's first pose, feet on the ground."""
+        """The robot at rest in the CPG's first pose, feet on the ground,
+        the CPG stepping in place (speed 0)."""
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         x0, y0 = scenario.initial.x_m, scenario.initial.y_m
         ground = float(self.terrain.HeightAt(np.array([x0]),
@@ -363,8 +372,14 @@ class QuadrupedDiagram:
                          hip_height=self.design.hip_height_m, x=x0, y=y0,
                          ground_z=ground, model=self.indices.model)
         q = self.plant.GetPositions(plant_context).copy()
-        for k, unit in enumerate(self.controller.units):
+        controller = self.controller
+        a, b = controller.Library(controller.gait).Coefficients(
+            0.0, controller.step_height_m)
+        controller.speed_mps = controller.command_mps = 0.0
+        controller.speed_difference_mps = 0.0
+        for k, unit in enumerate(controller.units):
             context = unit.GetMyMutableContextFromRoot(root_context)
+            unit.SetFourierCoefficients(context, a[k], b[k], transition_s=0.0)
             unit.SetInitialState(context, t=0.0)
             q[self.indices.q_index[k]] = \
                 unit.get_position_output_port().Eval(context)
@@ -374,8 +389,8 @@ class QuadrupedDiagram:
 def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
     """Builds the named diagram "quadruped" for a Scenario.
 
-    The CPG starts stepping in place (the speed-0 entry of the k-library);
-    ``RunScenario`` then ramps it to the commanded speed.
+    After ``SetInitialState`` the CPG steps in place (the speed-0 entry of
+    the k-library); ``RunScenario`` then ramps it to the commanded speed.
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
@@ -387,13 +402,17 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
 
     gait = GetGait(scenario.cpg.gait)
     library = LoadKLibrary(gait.name)
+    # Built at the commanded speed, so that κ_i = a_1i (Eq. 4 exactly) where
+    # the robot walks; SetInitialState then starts from stepping in place.
     params = MakeCpgParams(
-        gait.name, 0.0, scenario.cpg.step_height_m, scenario.cpg.network,
+        gait.name, scenario.speed_mps, scenario.cpg.step_height_m,
+        scenario.cpg.network,
         scenario.cpg.regulation_gain, scenario.cpg.reflex_gain_floor,
         scenario.cpg.transition_s, library, scenario.cpg.interpolate_library)
     units, mux = AddCpgController(builder, plant, indices, params,
                                   connect_zero_reflexes=False,
-                                  robot_config=scenario.robot)
+                                  robot_config=scenario.robot,
+                                  implementation=scenario.cpg.implementation)
     controller = CpgController(
         units=units, desired=mux, libraries={gait.name: library},
         networks={gait.name: params[0].network},

@@ -39,6 +39,10 @@ class CpgConfig:
         startup_s: The speed ramps from 0 to ``speed_mps`` over this time.
         interpolate_library: Bilinear interpolation between k-library
             entries (False: the nearest entry, as in the paper).
+        implementation: "python" (default): each unit is a ``CpgUnit``
+            LeafSystem; "fast": ``cpg_unit_fast.FastCpgUnit``, the same
+            equations as a Diagram of Drake C++ primitives (no Python per
+            step; see that module for its limits).
     """
 
     gait: str = "trot"
@@ -49,6 +53,7 @@ class CpgConfig:
     transition_s: float = 1.0
     startup_s: float = 1.5
     interpolate_library: bool = True
+    implementation: str = "python"
 
 
 @dataclasses.dataclass
@@ -279,6 +284,8 @@ def ValidateScenario(s: Scenario) -> None:
            s.cpg.gait)
     _Check(s.cpg.network in ("trained", "constructed"), "cpg.network",
            "'trained' or 'constructed'", s.cpg.network)
+    _Check(s.cpg.implementation in ("python", "fast"), "cpg.implementation",
+           "'python' or 'fast'", s.cpg.implementation)
     for name in ("regulation_gain", "transition_s", "startup_s"):
         value = getattr(s.cpg, name)
         _Check(_Finite(value) and value >= 0, f"cpg.{name}", "must be >= 0",
@@ -312,6 +319,13 @@ def ValidateScenario(s: Scenario) -> None:
                <= hi, "cpg.step_height_m",
                f"within the {s.cpg.gait} k-library range [{lo:g}, {hi:g}] m",
                s.cpg.step_height_m)
+    if s.terrain.kind == "rock_bars":
+        clear = s.cpg.step_height_m - 0.02   # the foot sphere's lower half
+        _Check(s.terrain.bar_height_max_m <= clear,
+               "terrain.bar_height_max_m",
+               f"the legs cannot clear bars above cpg.step_height_m - 0.02 ="
+               f" {clear:.3f} m (raise cpg.step_height_m, up to the "
+               f"k-library's maximum)", s.terrain.bar_height_max_m)
     for n, p in enumerate(s.pushes):
         _Check(_Finite(p.force_N) and p.force_N >= 0, f"pushes[{n}].force_N",
                "must be >= 0 N", p.force_N)
@@ -358,9 +372,12 @@ def ValidateScenario(s: Scenario) -> None:
     _Check(_Finite(s.plant_config.time_step) and s.plant_config.time_step
            >= 0, "plant_config.time_step", "must be >= 0 (0 = continuous)",
            s.plant_config.time_step)
-    try:
-        s.robot.Validate()
-        s.terrain.Validate()
-        s.reflexes.Validate()
-    except ValueError as e:
-        raise ValueError(str(e)) from None
+    # The configs name their own fields; say where they sit in the scenario.
+    for prefix, config in (("robot", s.robot), ("terrain", s.terrain),
+                           ("reflexes", s.reflexes)):
+        try:
+            config.Validate()
+        except ValueError as e:
+            message = str(e).replace(f"{type(config).__name__}.",
+                                     f"{prefix}.")
+            raise ValueError(message) from None

@@ -28,13 +28,17 @@ class HeadingConfig:
     Differential strides turn the robot at only about a fifth of the
     kinematic rate Δv / w (measured, trot and walk: 9 deg/s for Δv = 0.3
     m/s, against 39 deg/s; the feet skid, since they all stride along the
-    body's x axis), hence the high heading gain.
+    body's x axis), hence the high heading gain. The line is held gently
+    (0.2 rad per m, at most 10 deg): after a push the robot is metres off
+    the line, and steering back hard costs forward progress (measured over
+    the 8 push cases: 3/8 trials passed with 0.5 rad/m and 20 deg, 5/8 with
+    these values).
     """
 
     enabled: bool = True
     heading_gain_per_s: float = 5.0
-    line_gain_per_m: float = 0.5
-    max_heading_deg: float = 20.0
+    line_gain_per_m: float = 0.2
+    max_heading_deg: float = 10.0
     max_speed_difference_mps: float = 0.4
     foot_spacing_m: float = 0.44
     update_period_s: float = 0.1
