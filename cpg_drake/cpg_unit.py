@@ -167,6 +167,22 @@ class _Blend:
             rate = rate + (dh10 * d) * self.start_rate
         return value, rate
 
+    def Rate0(self) -> np.ndarray:
+        """The start rate (zeros for a blend that starts at rest)."""
+        return (np.zeros_like(self.start) if self.start_rate is None
+                else self.start_rate)
+
+    def Retarget(self, end, t: float, duration: float) -> "_Blend":
+        """A blend from the value and rate at t to ``end``; an unchanged
+        target keeps the blend that is already running."""
+        end = np.asarray(end, dtype=float)
+        if np.allclose(self.end, end, rtol=0.0, atol=1e-12):
+            return self
+        current, rate = self.At(t)
+        return _Blend(np.array(current, dtype=float, copy=True), end.copy(),
+                      float(t), float(duration),
+                      None if rate is None else np.array(rate, copy=True))
+
 
 @dataclasses.dataclass(frozen=True)
 class _Runtime:
@@ -227,12 +243,10 @@ def _SplitCoefficients(coef, floor, signs):
         1.0 / kappa
 
 
-def _PackNetwork(params: CpgParams) -> np.ndarray:
+def _PackNetwork(network: RecurrentNetwork, period: float) -> np.ndarray:
     """The dynamics a unit runs: W, α, τ scaled to the period, and ω."""
-    net = params.network
-    return np.concatenate([net.W.ravel(), net.alpha,
-                           net.Rates(params.period),
-                           [2.0 * np.pi / params.period]])
+    return np.concatenate([network.W.ravel(), network.alpha,
+                           network.Rates(period), [2.0 * np.pi / period]])
 
 
 def _UnpackNetwork(packed):
@@ -246,7 +260,7 @@ def _MakeRuntime(params: CpgParams, signs, coefficients: _Blend | None = None,
                  network: _Blend | None = None) -> _Runtime:
     coef = np.stack([params.a, params.b])
     off = np.asarray(params.phase_offsets, dtype=float)
-    packed = _PackNetwork(params)
+    packed = _PackNetwork(params.network, params.period)
     coefficients = coefficients or _Blend(coef, coef)
     network = network or _Blend(packed, packed)
     return _Runtime(
@@ -264,17 +278,44 @@ def _MakeRuntime(params: CpgParams, signs, coefficients: _Blend | None = None,
         steady_network=_UnpackNetwork(network.end))
 
 
-def _Retarget(blend: _Blend, end, t: float, duration: float) -> _Blend:
-    """A blend from the value and rate at t to ``end``; an unchanged target
-    keeps the blend that is already running."""
-    if np.allclose(blend.end, end, rtol=0.0, atol=1e-12):
-        return blend
-    current, rate = blend.At(t)
-    return _Blend(np.array(current, copy=True), np.asarray(end), t, duration,
-                  None if rate is None else np.array(rate, copy=True))
+class CpgRunTimeChanges:
+    """The run-time change API of a CPG unit, for any unit that provides
+    ``get_params(context)`` and ``_Blend(context, params, transition_s)``
+    (``CpgUnit`` and ``cpg_unit_fast.FastCpgUnit``)."""
+
+    def SetFourierCoefficients(self, context, a, b,
+                               transition_s: float | None = None) -> None:
+        """Blends to new coefficients (4, N+1) from the context's time on.
+
+        This is how a speed or stride change is made without a rebuild.
+        """
+        self._Blend(context, dataclasses.replace(self.get_params(context),
+                                                 a=a, b=b), transition_s)
+
+    def SetGait(self, context, gait: Gait | tuple,
+                network: RecurrentNetwork | None = None,
+                transition_s: float | None = None) -> None:
+        """Changes the leg phase offsets and optionally the network.
+
+        The offsets blend along the shortest way round the cycle and the
+        network's W, α and τ blend to the new ones, so θ stays C¹; the
+        regulation holds neurons 1..4 on the moving targets meanwhile.
+        """
+        offsets = gait.phase_offsets if isinstance(gait, Gait) else gait
+        params = self.get_params(context)
+        self._Blend(context, dataclasses.replace(
+            params, phase_offsets=tuple(offsets),
+            network=network or params.network), transition_s)
+
+    def SetPeriod(self, context, period: float,
+                  transition_s: float | None = None) -> None:
+        """Changes T: ω and τ scale together, without retraining (blended)."""
+        self._Blend(context, dataclasses.replace(self.get_params(context),
+                                                 period=period),
+                    transition_s)
 
 
-class CpgUnit(LeafSystem):
+class CpgUnit(CpgRunTimeChanges, LeafSystem):
     """One CPG unit (Fig. 1): Fourier series + 8-neuron RNN + linear
     oscillators + phase regulation, for one joint type in four legs.
 
@@ -413,41 +454,11 @@ class CpgUnit(LeafSystem):
         context.get_mutable_abstract_parameter(self._params_index).set_value(
             _MakeRuntime(
                 params, self._signs,
-                coefficients=_Retarget(rt.coefficients,
-                                       np.stack([params.a, params.b]), t, d),
-                offsets=_Retarget(rt.offsets, offsets, t, d),
-                network=_Retarget(rt.network, _PackNetwork(params), t, d)))
-
-    def SetFourierCoefficients(self, context, a, b,
-                               transition_s: float | None = None) -> None:
-        """Blends to new coefficients (4, N+1) from the context's time on.
-
-        This is how a speed or stride change is made without a rebuild.
-        """
-        self._Blend(context, dataclasses.replace(self.get_params(context),
-                                                 a=a, b=b), transition_s)
-
-    def SetGait(self, context, gait: Gait | tuple,
-                network: RecurrentNetwork | None = None,
-                transition_s: float | None = None) -> None:
-        """Changes the leg phase offsets and optionally the network.
-
-        The offsets blend along the shortest way round the cycle and the
-        network's W, α and τ blend to the new ones, so θ stays C¹; the
-        regulation holds neurons 1..4 on the moving targets meanwhile.
-        """
-        offsets = gait.phase_offsets if isinstance(gait, Gait) else gait
-        params = self.get_params(context)
-        self._Blend(context, dataclasses.replace(
-            params, phase_offsets=tuple(offsets),
-            network=network or params.network), transition_s)
-
-    def SetPeriod(self, context, period: float,
-                  transition_s: float | None = None) -> None:
-        """Changes T: ω and τ scale together, without retraining (blended)."""
-        self._Blend(context, dataclasses.replace(self.get_params(context),
-                                                 period=period),
-                    transition_s)
+                coefficients=rt.coefficients.Retarget(
+                    np.stack([params.a, params.b]), t, d),
+                offsets=rt.offsets.Retarget(offsets, t, d),
+                network=rt.network.Retarget(
+                    _PackNetwork(params.network, params.period), t, d)))
 
     def ReflexTimeConstant(self, context=None) -> float:
         """1/λ with λ = τ(1 + c): how fast a reflex offset builds and fades."""

@@ -122,7 +122,9 @@ from pydrake.systems.primitives import (ConstantVectorSource, Integrator,
                                         SelectorParams, SymbolicVectorSystem,
                                         WrapToSystem)
 
-from cpg_drake.cpg_unit import CpgParams, NeuronGains, NeuronSigns
+from cpg_drake.cpg_unit import (CpgParams, CpgRunTimeChanges, NeuronGains,
+                                NeuronSigns,
+                                _Blend, _PackNetwork, _UnpackNetwork)
 from cpg_drake.gaits import NUM_LEGS, Gait
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
 
@@ -132,68 +134,8 @@ _NUM_ROWS = 20
 _NUM_PACKED_NETWORK = NUM_NEURONS * NUM_NEURONS + 2 * NUM_NEURONS + 1
 
 
-# --- Blends: the same semantics as cpg_unit._Blend. ---
-
+# The blends and the network packing are cpg_unit's: the same semantics.
 _SAME = dict(rtol=0.0, atol=1e-12)   # cpg_unit's "unchanged target" test
-
-
-@dataclasses.dataclass
-class _Blend:
-    """The cubic Hermite of cpg_unit._Blend (a zero start rate for None)."""
-
-    start: np.ndarray
-    end: np.ndarray
-    t0: float = 0.0
-    duration: float = 0.0
-    start_rate: np.ndarray | None = None
-
-    def Rate0(self):
-        return (np.zeros_like(self.start) if self.start_rate is None
-                else self.start_rate)
-
-    def At(self, t):
-        if self.duration <= 0.0 or t >= self.t0 + self.duration:
-            return self.end, None
-        if t <= self.t0:
-            return self.start, self.start_rate
-        d = self.duration
-        u = (t - self.t0) / d
-        h01 = u * u * (3.0 - 2.0 * u)
-        dh01 = 6.0 * u * (1.0 - u) / d
-        delta = self.end - self.start
-        value = self.start + h01 * delta
-        rate = dh01 * delta
-        if self.start_rate is not None:
-            h10 = u * (1.0 - u) ** 2
-            dh10 = (1.0 - u) * (1.0 - 3.0 * u) / d
-            value = value + (h10 * d) * self.start_rate
-            rate = rate + (dh10 * d) * self.start_rate
-        return value, rate
-
-    def Retarget(self, end, t, duration) -> "_Blend":
-        """From the value and rate at t to ``end``; an unchanged target keeps
-        the running blend (cpg_unit._Retarget)."""
-        end = np.asarray(end, dtype=float)
-        if np.allclose(self.end, end, **_SAME):
-            return self
-        current, rate = self.At(t)
-        return _Blend(np.array(current, dtype=float, copy=True), end.copy(),
-                      float(t), float(duration),
-                      None if rate is None else np.array(rate, copy=True))
-
-
-def _PackNetwork(network: RecurrentNetwork, period: float) -> np.ndarray:
-    """W, α, τ scaled to the period, ω (as cpg_unit._PackNetwork)."""
-    return np.concatenate([network.W.ravel(), network.alpha,
-                           network.Rates(period), [2.0 * np.pi / period]])
-
-
-def _UnpackNetwork(packed):
-    n = NUM_NEURONS
-    return (packed[:n * n].reshape(n, n), packed[n * n:n * n + n],
-            packed[n * n + n:n * n + 2 * n], float(packed[-1]))
-
-
 
 
 @dataclasses.dataclass
@@ -503,7 +445,7 @@ def _MakeSelector(inputs, outputs, zero_port):
     return Selector(p)
 
 
-class FastCpgUnit(Diagram):
+class FastCpgUnit(CpgRunTimeChanges, Diagram):
     """``CpgUnit`` with its per-step work in C++ (see the module docstring).
 
     .. pydrake_system::
@@ -808,29 +750,6 @@ class FastCpgUnit(Diagram):
         new.network = book.network.Retarget(
             _PackNetwork(params.network, params.period), t, d)
         self._Write(context, new)
-
-    def SetFourierCoefficients(self, context, a, b,
-                               transition_s: float | None = None) -> None:
-        """Blends to new coefficients (4, N+1) from the context's time on."""
-        self._Blend(context, dataclasses.replace(self.get_params(context),
-                                                 a=a, b=b), transition_s)
-
-    def SetGait(self, context, gait: Gait | tuple,
-                network: RecurrentNetwork | None = None,
-                transition_s: float | None = None) -> None:
-        """Changes the leg phase offsets and optionally the network."""
-        offsets = gait.phase_offsets if isinstance(gait, Gait) else gait
-        params = self.get_params(context)
-        self._Blend(context, dataclasses.replace(
-            params, phase_offsets=tuple(offsets),
-            network=network or params.network), transition_s)
-
-    def SetPeriod(self, context, period: float,
-                  transition_s: float | None = None) -> None:
-        """Changes T: ω and τ scale together, without retraining (blended)."""
-        self._Blend(context, dataclasses.replace(self.get_params(context),
-                                                 period=period),
-                    transition_s)
 
     def ReflexTimeConstant(self, context=None) -> float:
         """1/λ with λ = τ(1 + c): how fast a reflex offset builds and fades."""
