@@ -229,6 +229,7 @@ def _AddScenarioArgs(p):
 
 
 def MakeParser() -> argparse.ArgumentParser:
+    """The argparse parser of every subcommand."""
     parser = argparse.ArgumentParser(
         prog="cpg-drake",
         description="Tran et al. (2009) CPG and quadruped controller on "
@@ -303,6 +304,8 @@ def MakeParser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Runs ``cpg-drake``; returns the exit status (0 ok, 1 run failed, 2
+    bad input)."""
     parser = MakeParser()
     args = parser.parse_args(argv)
     try:

@@ -627,6 +627,8 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
         self._Write(context, self._Book(context))
 
     def IsInitialized(self, context) -> bool:
+        """Whether ``context`` holds this unit's parameters (see the module
+        docstring: contexts made by a parent diagram start without them)."""
         params = self.GetSubsystemContext(self._clock, context) \
             .get_numeric_parameter(0).value()
         return bool(np.all(np.isfinite(params)))

@@ -71,11 +71,13 @@ class CpgController:
     command_mps: float = 0.0
 
     def Library(self, gait: str) -> KLibrary:
+        """The k-library of ``gait`` (loaded once)."""
         if gait not in self.libraries:
             self.libraries[gait] = LoadKLibrary(gait)
         return self.libraries[gait]
 
     def Network(self, gait: str, period: float):
+        """The network of ``gait`` (loaded once)."""
         if gait not in self.networks:
             self.networks[gait] = LoadGaitNetwork(gait, self.network_kind,
                                                   period)

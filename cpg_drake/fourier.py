@@ -156,6 +156,7 @@ class FourierSeries:
         return np.hypot(self.a, self.b)
 
     def PeakToPeak(self, num_samples: int = 1024) -> float:
+        """max θ - min θ over one period (sampled)."""
         t = np.arange(num_samples) * self.period / num_samples
         y = self.Evaluate(t)
         return float(y.max() - y.min())

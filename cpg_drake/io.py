@@ -56,6 +56,7 @@ def WriteJsonAtomic(path, data) -> None:
 
 
 def WriteTextAtomic(path, text: str) -> None:
+    """Writes ``text``, atomically."""
     _AtomicWrite(path, lambda f: f.write(text))
 
 

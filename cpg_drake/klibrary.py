@@ -117,6 +117,7 @@ class KLibrary:
         return Blend(self.a), Blend(self.b)
 
     def Save(self, path) -> None:
+        """Writes the library as npz (numeric arrays only), atomically."""
         WriteNpzAtomic(path, a=self.a, b=self.b, speeds=self.speeds,
                        step_heights=self.step_heights,
                        period=np.array(self.period),
@@ -155,6 +156,7 @@ def _Bracket(grid, value, name, gait):
 
 
 def LibraryPath(gait: str) -> Path:
+    """models/library/<gait>.npz."""
     return ModelsDir() / "library" / f"{GetGait(gait).name}.npz"
 
 

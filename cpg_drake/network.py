@@ -101,6 +101,7 @@ class RecurrentNetwork:
         return TargetTrajectory(np.asarray(t), self.phase_offsets, T)
 
     def WithFloquet(self, multipliers) -> "RecurrentNetwork":
+        """A copy that records the moduli of ``multipliers``."""
         return dataclasses.replace(
             self, floquet_multipliers=tuple(
                 sorted((float(abs(m)) for m in multipliers), reverse=True)))
@@ -139,6 +140,7 @@ class RecurrentNetwork:
             raise ValueError(f"{source}: invalid network: {e}") from None
 
     def Save(self, path, **extra) -> None:
+        """Writes the network as JSON (with ``extra`` fields), atomically."""
         from cpg_drake.io import WriteJsonAtomic
         WriteJsonAtomic(path, self.ToDict(**extra))
 

@@ -17,6 +17,7 @@ NETWORK_KINDS = ("trained", "constructed", "appendix_b")
 
 
 def NetworkPath(gait: str) -> Path:
+    """models/networks/<gait>.json."""
     return ModelsDir() / "networks" / f"{GetGait(gait).name}.json"
 
 
@@ -44,4 +45,5 @@ def LoadGaitNetwork(gait: str, kind: str = "trained",
 
 
 def ShippedGaits() -> list[str]:
+    """The gaits with a shipped network."""
     return [g for g in GAITS if NetworkPath(g).exists()]

@@ -177,6 +177,7 @@ class Scenario:
 
 
 def DefaultScenariosFile() -> Path:
+    """models/scenarios.yaml."""
     return ModelsDir() / "scenarios.yaml"
 
 

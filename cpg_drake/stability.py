@@ -56,6 +56,7 @@ class LimitCycle:
         return float(np.max(np.abs(self.amplitude_errors[:4])))
 
     def Summary(self) -> dict:
+        """Plain data for JSON."""
         return {
             "period_s": self.period,
             "amplitudes": self.amplitudes.round(5).tolist(),

@@ -297,6 +297,7 @@ class StateAnalysis:
 
 
 def InitialAnalysis(geometry: LegGeometry = DEFAULT_LEG_GEOMETRY):
+    """The analysis before the first tick: level, nothing active."""
     zeros = np.zeros((NUM_LEGS, 3))
     return StateAnalysis(
         time=0.0, rpy=np.zeros(3), R_WB=np.eye(3), R_desired=np.eye(3),

@@ -119,6 +119,7 @@ class WalkingSupervisor:
                              0.0, c.max_boost_mps))
 
     def Update(self, root_context) -> None:
+        """One tick: reads the body state and retargets the CPG's k."""
         context = self._sensor.GetMyContextFromRoot(root_context)
         pose = self._pose_port.Eval(context)
         velocity = self._velocity_port.Eval(context)

@@ -354,6 +354,7 @@ class SweepField:
                 f"{len(self.values)} values: {shown}")
 
     def ToData(self):
+        """Plain data for JSON/YAML."""
         if self.kind == "values":
             return copy.deepcopy(self.values)
         if self.kind == "choice":
@@ -1370,6 +1371,7 @@ class _Tally:
         return text + (f" +{self.errors} err" if self.errors else "")
 
     def ToData(self):
+        """Plain data for JSON/YAML."""
         return {"runs": self.runs, "completed": self.ok,
                 "successes": self.successes, "errors": self.errors,
                 "success_rate": self.rate}

@@ -104,6 +104,7 @@ def Unpack(theta):
 
 
 def Pack(W, tau, alpha):
+    """(W, τ, α) -> θ = [vec(W) (64), τ (8), α (8)]."""
     return np.concatenate([np.ravel(W), tau, alpha])
 
 

@@ -95,6 +95,7 @@ class CameraConfig:
     headlight_intensity: float = 0.45
 
     def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
         for name in ("offset_m", "target_offset_m", "sun_direction"):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (3,) or not np.all(np.isfinite(value)):
@@ -318,6 +319,7 @@ class VideoRenderer:
         scene_graph.RegisterAnchoredGeometry(source, instance)
 
     def CheckState(self, plant_state) -> None:
+        """Raises ValueError if ``plant_state`` does not fit this plant."""
         rows = np.shape(plant_state)[0]
         if rows != self.nq + self.nv and rows != self.nq:
             raise ValueError(
@@ -353,6 +355,7 @@ class VideoRenderer:
         return out
 
     def SetPositions(self, q) -> None:
+        """Poses the render-only plant at the positions q."""
         self.plant.SetPositions(self.plant_context, np.asarray(q, float))
 
     def Render(self, X_WC: RigidTransform) -> np.ndarray:
