@@ -130,3 +130,15 @@ def test_run_command_bad_input_is_one_line(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_html_replay(tmp_path):
+    from pydrake.geometry import Meshcat, MeshcatParams
+    params = MeshcatParams()
+    params.host = "localhost"
+    meshcat = Meshcat(params)
+    s = LoadScenario(scenario_text="{duration_s: 0.3}")
+    result = RunScenario(s, tmp_path, "replay", meshcat=meshcat, html=True)
+    assert result.metrics["failure_reason"] is None
+    html = (tmp_path / "replay.html").read_text()
+    assert len(html) > 10_000 and "meshcat" in html.lower()
