@@ -5,10 +5,12 @@ step, three diagrams are timed, each a few times (medians are reported; the
 machine is shared and noisy, so the ratio is the figure that counts):
 
 1. **full**: the closed-loop diagram of ``cpg-drake run`` (plant, sensors,
-   state analysis, reflexes, four CpgUnits, loggers, heading control);
+   state analysis, reflexes, four CpgUnits, loggers, supervisor), with the
+   default Python ``CpgUnit`` and (**full_fast**) with ``FastCpgUnit``;
 2. **floor**: the same plant and terrain replaying the desired joint states
    that (1) logged, through a ``TrajectorySource``, with no Python systems;
-3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero.
+3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero
+   (**cpg_fast**: the four FastCpgUnits).
 
 Reported for each: wall time, real-time factor (simulated s per wall s)
 and wall time per simulated second; plus the overhead ratio
@@ -57,15 +59,19 @@ def MakeReplayDiagram(scenario, t, joint_command):
     return diagram, plant
 
 
-def MakeCpgOnlyDiagram(params):
-    """The four CpgUnits alone, reflex inputs at zero."""
+def MakeCpgOnlyDiagram(params, implementation: str = "python"):
+    """The four CPG units alone, reflex inputs at zero."""
     from cpg_drake.cpg_unit import CpgUnit
     from cpg_drake.robot import JOINT_TYPES
+    if implementation == "fast":
+        from cpg_drake.cpg_unit_fast import MakeFastCpgUnit as Make
+    else:
+        Make = CpgUnit
     builder = DiagramBuilder()
     zero = builder.AddNamedSystem("zero_reflex",
                                   ConstantVectorSource(np.zeros(4)))
     for joint, p in zip(JOINT_TYPES, params):
-        unit = builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
+        unit = builder.AddNamedSystem(f"cpg_{joint}", Make(p, joint))
         builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
     diagram = builder.Build()
     diagram.set_name("cpg_only")
@@ -107,18 +113,23 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
     scenario.duration_s = duration
     scenario.output.log_period_s = scenario.plant_config.time_step or 1e-3
     scenario.output.plot = False
-    samples = {"full": [], "floor": [], "cpg": []}
+    samples = {"full": [], "full_fast": [], "floor": [], "cpg": [],
+               "cpg_fast": []}
     logs = None
     for n in range(repeats):
-        result = RunScenario(scenario)
-        if result.metrics["failure_reason"] and not \
-                result.metrics["failure_reason"].startswith("criteria"):
-            raise RuntimeError(f"benchmark run failed: "
-                               f"{result.metrics['failure_reason']}")
-        samples["full"].append(result.metrics["sim_wall_time_s"])
-        logs = result.logs
-        if progress:
-            progress("full", n)
+        for name, implementation in (("full", "python"),
+                                     ("full_fast", "fast")):
+            scenario.cpg.implementation = implementation
+            result = RunScenario(scenario)
+            reason = result.metrics["failure_reason"]
+            if reason and not reason.startswith("criteria"):
+                raise RuntimeError(f"benchmark run failed: {reason}")
+            samples[name].append(result.metrics["sim_wall_time_s"])
+            if implementation == "python":
+                logs = result.logs
+            if progress:
+                progress(name, n)
+    scenario.cpg.implementation = "python"
     t, command = logs["t"], logs["joint_command"]
     for n in range(repeats):
         diagram, plant = MakeReplayDiagram(scenario, t, command)
@@ -136,14 +147,20 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                            scenario.cpg.regulation_gain,
                            scenario.cpg.reflex_gain_floor)
     for n in range(repeats):
-        diagram = MakeCpgOnlyDiagram(params)
-        units = [diagram.GetSubsystemByName(f"cpg_{j}") for j in
-                 ("hip_roll", "hip_pitch", "knee", "ankle")]
-        pull = [(u, u.get_position_output_port()) for u in units]
-        samples["cpg"].append(_TimeAdvance(diagram, scenario, duration,
-                                           pull=pull))
-        if progress:
-            progress("cpg", n)
+        for name, implementation in (("cpg", "python"), ("cpg_fast", "fast")):
+            diagram = MakeCpgOnlyDiagram(params, implementation)
+            units = [diagram.GetSubsystemByName(f"cpg_{j}") for j in
+                     ("hip_roll", "hip_pitch", "knee", "ankle")]
+            pull = [(u, u.get_position_output_port()) for u in units]
+
+            def Setup(context, units=units):
+                for u in units:
+                    u.SetInitialState(u.GetMyMutableContextFromRoot(context),
+                                      0.0)
+            samples[name].append(_TimeAdvance(diagram, scenario, duration,
+                                              Setup, pull=pull))
+            if progress:
+                progress(name, n)
     results = {}
     for name, walls in samples.items():
         median = statistics.median(walls)
@@ -162,6 +179,8 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
         "observer_rate_hz": scenario.reflexes.rate_hz,
         "overhead_ratio": (results["full"]["median_wall_s"] /
                            results["floor"]["median_wall_s"]),
+        "overhead_ratio_fast": (results["full_fast"]["median_wall_s"] /
+                                results["floor"]["median_wall_s"]),
         "targets": {"overhead_ratio_max": 1.25,
                     "full_realtime_factor_min": 3.0},
         "machine": {"python": platform.python_version(),

@@ -35,7 +35,7 @@ from cpg_drake.robot import (JOINT_TYPES, AddQuadruped, QuadrupedIndices,
                              SetStandingState)
 from cpg_drake.reflexes import (BodyBalanceReflex, CollisionReflex,
                                 RpyBalanceReflex)
-from cpg_drake.sensors import BodyStateSensor, FootContactSensor
+from cpg_drake.sensors import BodyStateSensor, FallDetector, FootContactSensor
 from cpg_drake.state_analysis import ReflexConfig, StateAnalysisObserver
 from cpg_drake.terrain import AddTerrain
 
@@ -349,6 +349,7 @@ class QuadrupedDiagram:
     loggers: dict
     design: LegMotionDesign
     push_times: list
+    fall_detector: FallDetector = None
     reflex_controller: ReflexController = None
     visualizer: object = None
 
@@ -430,6 +431,13 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
     builder.Connect(plant.get_contact_results_output_port(),
                     foot_sensor.get_input_port())
 
+    fall_detector = builder.AddNamedSystem(
+        "fall_detector", FallDetector(terrain, scenario.fall))
+    builder.Connect(body_sensor.GetOutputPort("body_pose_rpy"),
+                    fall_detector.GetInputPort("body_pose_rpy"))
+    builder.Connect(foot_sensor.GetOutputPort("body_contact"),
+                    fall_detector.GetInputPort("body_contact"))
+
     reflex_controller = AddReflexController(
         builder, plant, indices, units, body_sensor, foot_sensor,
         scenario.reflexes, library.duty_factor)
@@ -487,4 +495,5 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         diagram=diagram, plant=plant, scene_graph=scene_graph,
         indices=indices, terrain=terrain, controller=controller,
         loggers=loggers, design=design, push_times=push_times,
-        reflex_controller=reflex_controller, visualizer=visualizer)
+        fall_detector=fall_detector, reflex_controller=reflex_controller,
+        visualizer=visualizer)

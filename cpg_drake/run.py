@@ -1,4 +1,4 @@
-"""Running a scenario: build the diagram, simulate with a fall monitor and
+"""Running a scenario: build the diagram, simulate with a fall detector and
 the scheduled run-time commands, and write what happened.
 
 Every run writes ``metrics.json`` (also when the build or the simulation
@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorStatus)
-from pydrake.systems.framework import EventStatus
 
 from cpg_drake.supervisor import WalkingSupervisor
 from cpg_drake.io import WriteJsonAtomic, WriteNpzAtomic, WriteTextAtomic
@@ -31,57 +30,6 @@ class RunResult:
     built: object = None
     simulator: object = None
     logs: dict = None
-
-
-class _FallMonitor:
-    """Stops the simulation when the robot falls or the state goes bad.
-
-    Checked every ``fall.check_period_s``: body height above the terrain,
-    roll/pitch, the body touching anything, and non-finite values.
-    """
-
-    def __init__(self, built, scenario):
-        self._built = built
-        self._fall = scenario.fall
-        self._next = 0.0
-        self.reason = None
-        sensor = built.diagram.GetSubsystemByName("body_state_sensor")
-        contacts = built.diagram.GetSubsystemByName("foot_contact_sensor")
-        self._sensor, self._contacts = sensor, contacts
-        self._pose_port = sensor.GetOutputPort("body_pose_rpy")
-        self._contact_port = contacts.GetOutputPort("body_contact")
-
-    def __call__(self, root_context):
-        t = root_context.get_time()
-        if t < self._next:
-            return EventStatus.DidNothing()
-        self._next = t + self._fall.check_period_s
-        pose = self._pose_port.Eval(
-            self._sensor.GetMyContextFromRoot(root_context))
-        reason = None
-        if not np.all(np.isfinite(pose)):
-            reason = f"non-finite body state at t = {t:.3f} s"
-        else:
-            ground = float(self._built.terrain.HeightAt(
-                np.array([pose[0]]), np.array([pose[1]]))[0])
-            height = pose[2] - ground
-            tilt = math.degrees(max(abs(pose[3]), abs(pose[4])))
-            touch = self._contact_port.Eval(
-                self._contacts.GetMyContextFromRoot(root_context))[0]
-            if height < self._fall.min_body_height_m:
-                reason = (f"fell: body {height:.2f} m above the terrain at "
-                          f"t = {t:.2f} s (limit "
-                          f"{self._fall.min_body_height_m} m)")
-            elif tilt > self._fall.max_tilt_deg:
-                reason = (f"fell: tilted {tilt:.0f} deg at t = {t:.2f} s "
-                          f"(limit {self._fall.max_tilt_deg} deg)")
-            elif touch > 1.0:
-                reason = (f"fell: the body touched the terrain at t = "
-                          f"{t:.2f} s")
-        if reason:
-            self.reason = reason
-            return EventStatus.ReachedTermination(self._built.diagram, reason)
-        return EventStatus.Succeeded()
 
 
 def _BaseMetrics(scenario, name):
@@ -204,8 +152,7 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         built.SetInitialState(context, scenario)
         built.controller.SetSpeed(context, scenario.speed_mps,
                                   scenario.cpg.startup_s)
-        monitor = _FallMonitor(built, scenario)
-        simulator.set_monitor(monitor)
+        built.fall_detector.reason = None
         if built.visualizer is not None and html:
             built.visualizer.StartRecording()
         simulator.Initialize()
@@ -219,9 +166,10 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         completed = _Advance(simulator, context, built, scenario, commands,
                              supervisor)
         metrics["sim_wall_time_s"] = time.perf_counter() - sim_start
-        if monitor.reason:
-            metrics["fell"] = monitor.reason.startswith("fell")
-            metrics["failure_reason"] = monitor.reason
+        reason = built.fall_detector.reason
+        if reason:
+            metrics["fell"] = reason.startswith("fell")
+            metrics["failure_reason"] = reason
     except Exception as e:  # a solver failure, bad input reaching a system
         metrics["failure_reason"] = (
             f"{type(e).__name__}: {str(e).strip().splitlines()[0]}"
@@ -255,7 +203,7 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
 
 def _Advance(simulator, context, built, scenario, commands, supervisor):
     """Simulates to the end, stopping for the commands and the supervisor's
-    ticks. Returns False if the fall monitor stopped it."""
+    ticks. Returns False if the fall detector stopped it."""
     duration = scenario.duration_s
     pending = list(commands)
     next_tick = supervisor.period if supervisor is not None else np.inf

@@ -185,12 +185,26 @@ class Terrain:
             z = np.clip(np.minimum((x - x0) * tan, (x3 - x) * tan), 0.0,
                         c.slope_height_m)
             return np.where(np.abs(y) <= 0.5 * c.slope_width_m, z, 0.0)
-        z = np.zeros(x.shape)
-        for b in self.bars:
-            inside = ((np.abs(x - b.center[0]) <= 0.5 * b.size[0])
-                      & (np.abs(y - b.center[1]) <= 0.5 * b.size[1]))
-            z = np.where(inside, np.maximum(z, b.top), z)
-        return z
+        bounds = self._BarBounds()
+        if bounds.shape[0] == 0:
+            return np.zeros(x.shape)
+        xs, ys = x[..., None], y[..., None]
+        inside = ((xs >= bounds[:, 0]) & (xs <= bounds[:, 1]) &
+                  (ys >= bounds[:, 2]) & (ys <= bounds[:, 3]))
+        return np.max(np.where(inside, bounds[:, 4], 0.0), axis=-1,
+                      initial=0.0)
+
+    def _BarBounds(self) -> np.ndarray:
+        """(n, 5): x_min, x_max, y_min, y_max, top of every bar (cached; the
+        fall monitor asks for heights 100 times a second)."""
+        cached = getattr(self, "_bar_bounds", None)
+        if cached is None:
+            cached = np.array([
+                (b.center[0] - 0.5 * b.size[0], b.center[0] + 0.5 * b.size[0],
+                 b.center[1] - 0.5 * b.size[1], b.center[1] + 0.5 * b.size[1],
+                 b.top) for b in self.bars]).reshape(-1, 5)
+            self._bar_bounds = cached
+        return cached
 
     def Describe(self) -> dict:
         """A JSON-friendly description (config and boxes)."""
