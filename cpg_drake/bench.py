@@ -111,7 +111,10 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
 
     scenario = LoadScenario(None, scenario_name)
     scenario.duration_s = duration
-    scenario.output.log_period_s = scenario.plant_config.time_step or 1e-3
+    # The replay needs the commands at every plant step; the other loggers
+    # keep their usual period, as in a normal run.
+    scenario.output.command_log_period_s = \
+        scenario.plant_config.time_step or 1e-3
     scenario.output.plot = False
     samples = {"full": [], "full_fast": [], "floor": [], "cpg": [],
                "cpg_fast": []}
@@ -130,7 +133,7 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
             if progress:
                 progress(name, n)
     scenario.cpg.implementation = "python"
-    t, command = logs["t"], logs["joint_command"]
+    t, command = logs["t_joint_command"], logs["joint_command"]
     for n in range(repeats):
         diagram, plant = MakeReplayDiagram(scenario, t, command)
         built_q0 = logs["plant_state"][:plant.num_positions(), 0]

@@ -354,13 +354,18 @@ class QuadrupedDiagram:
     visualizer: object = None
 
     def Logs(self, root_context) -> dict:
-        """Every logger's data, by name, plus their sample times ``t``."""
+        """Every logger's data, by name, plus their sample times ``t`` (and
+        ``t_joint_command`` for the joint-command logger, which may run at
+        its own period)."""
         logs = {}
         t = None
         for name, logger in self.loggers.items():
             log = logger.FindLog(root_context)
             logs[name] = log.data().copy()
-            t = log.sample_times().copy()
+            if name == "joint_command":
+                logs["t_joint_command"] = log.sample_times().copy()
+            else:
+                t = log.sample_times().copy()
         logs["t"] = t if t is not None else np.zeros(0)
         return logs
 
@@ -459,7 +464,9 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
             body_sensor.GetOutputPort("body_velocity"), builder, dt),
         "joint_state": LogVectorOutput(
             body_sensor.GetOutputPort("joint_state"), builder, dt),
-        "joint_command": LogVectorOutput(mux.get_output_port(), builder, dt),
+        "joint_command": LogVectorOutput(
+            mux.get_output_port(), builder,
+            scenario.output.command_log_period_s or dt),
         "foot_forces": LogVectorOutput(
             foot_sensor.GetOutputPort("foot_forces"), builder, dt),
         "body_contact": LogVectorOutput(

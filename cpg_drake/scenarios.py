@@ -128,9 +128,17 @@ class CriteriaConfig:
 
 @dataclasses.dataclass
 class OutputConfig:
-    """What a run writes."""
+    """What a run writes.
+
+    Attributes:
+        log_period_s: Period of every logger.
+        command_log_period_s: If set, the period of the joint-command logger
+            alone (e.g. every plant step, to replay a run).
+        save_logs, plot: Write logs.npz and rpy.png.
+    """
 
     log_period_s: float = 0.01
+    command_log_period_s: typing.Optional[float] = None
     save_logs: bool = True
     plot: bool = True
 
@@ -368,6 +376,11 @@ def ValidateScenario(s: Scenario) -> None:
         value = getattr(s.criteria, name)
         _Check(_Finite(value) and value > 0, f"criteria.{name}", "must be > 0",
                value)
+    if s.output.command_log_period_s is not None:
+        _Check(_Finite(s.output.command_log_period_s) and
+               s.output.command_log_period_s > 0,
+               "output.command_log_period_s", "must be > 0",
+               s.output.command_log_period_s)
     _Check(_Finite(s.output.log_period_s) and s.output.log_period_s > 0,
            "output.log_period_s", "must be > 0 s", s.output.log_period_s)
     _Check(_Finite(s.plant_config.time_step) and s.plant_config.time_step
