@@ -69,15 +69,21 @@ def WriteNpzAtomic(path, **arrays) -> None:
     _AtomicWrite(path, lambda f: np.savez(f, **arrays), mode="wb")
 
 
-def ReadJson(path, what: str = "file"):
-    """Reads JSON with an error that names the file and the problem."""
+def ReadText(path, what: str = "file") -> str:
+    """Reads a text file with an error that names the file and the problem."""
     path = Path(path)
     try:
-        text = path.read_text()
+        return path.read_text()
     except FileNotFoundError:
         raise ValueError(f"{what} not found: {path}") from None
     except OSError as e:
         raise ValueError(f"cannot read {what} {path}: {e}") from None
+
+
+def ReadJson(path, what: str = "file"):
+    """Reads JSON with an error that names the file and the problem."""
+    path = Path(path)
+    text = ReadText(path, what)
     try:
         return json.loads(text)
     except json.JSONDecodeError as e:

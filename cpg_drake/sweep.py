@@ -132,7 +132,7 @@ from pathlib import Path
 
 import yaml
 
-from cpg_drake.io import WriteJsonAtomic, WriteTextAtomic
+from cpg_drake.io import ReadText, WriteJsonAtomic, WriteTextAtomic
 
 RESULTS_FILE = "results.jsonl"
 SUMMARY_FILE = "summary.md"
@@ -719,12 +719,7 @@ def LoadSweep(path) -> Sweep:
         ValueError: the file is missing or not valid, naming the problem.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ValueError(f"sweep file not found: {path}") from None
-    except OSError as e:
-        raise ValueError(f"cannot read sweep file {path}: {e}") from None
+    text = ReadText(path, "sweep file")
     try:
         return ParseSweep(text, source=path, name=path.stem)
     except ValueError as e:
