@@ -120,20 +120,21 @@ def _Geometry(geometry):
     return DEFAULT_LEG_GEOMETRY if geometry is None else geometry
 
 
+def _Stack(values, n, what):
+    """values as an (n,) or (M, n) float array, or a ValueError."""
+    v = np.asarray(values, dtype=float)
+    if v.shape[-1:] != (n,) or v.ndim > 2:
+        raise ValueError(f"{what} must have shape ({n},) or (M, {n}), got "
+                         f"{v.shape}")
+    return v
+
+
 def _Joints(q4, what="q4"):
-    q = np.asarray(q4, dtype=float)
-    if q.shape[-1:] != (4,) or q.ndim > 2:
-        raise ValueError(f"{what} must have shape (4,) or (M, 4), got "
-                         f"{q.shape}")
-    return q
+    return _Stack(q4, 4, what)
 
 
 def _Points(p, what="p_HF"):
-    p = np.asarray(p, dtype=float)
-    if p.shape[-1:] != (3,) or p.ndim > 2:
-        raise ValueError(f"{what} must have shape (3,) or (M, 3), got "
-                         f"{p.shape}")
-    return p
+    return _Stack(p, 3, what)
 
 
 def _Slider(slider, geometry):

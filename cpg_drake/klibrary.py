@@ -188,6 +188,19 @@ def BuildKLibrary(gait: str, period: float | None = None,
                     design=json.loads(json.dumps(dataclasses.asdict(design))))
 
 
+_LOADED: dict = {}
+
+
 def LoadKLibrary(gait: str) -> KLibrary:
-    """The shipped library for ``gait``."""
-    return KLibrary.Load(LibraryPath(gait))
+    """The shipped library for ``gait``, read once per file version (every
+    scenario validation and diagram build asks for it; a KLibrary is never
+    modified, so it can be shared)."""
+    path = LibraryPath(gait)
+    try:
+        stamp = path.stat().st_mtime_ns
+    except FileNotFoundError:
+        return KLibrary.Load(path)          # raises, naming the file
+    key = (str(path), stamp)
+    if key not in _LOADED:
+        _LOADED[key] = KLibrary.Load(path)
+    return _LOADED[key]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cpg_drake.gaits import GAITS, GetGait
+from cpg_drake.gaits import GetGait
 from cpg_drake.network import ConstructNetwork, RecurrentNetwork
 from cpg_drake.resources import ModelsDir
 
@@ -42,8 +42,3 @@ def LoadGaitNetwork(gait: str, kind: str = "trained",
         return AppendixBPreset().Network()
     raise ValueError(f"Unknown network kind {kind!r}; use one of "
                      f"{NETWORK_KINDS}")
-
-
-def ShippedGaits() -> list[str]:
-    """The gaits with a shipped network."""
-    return [g for g in GAITS if NetworkPath(g).exists()]

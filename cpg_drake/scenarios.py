@@ -237,20 +237,30 @@ def _Load(fn, what):
                          f"{str(e).splitlines()[0]}") from None
 
 
+_NAMES: dict = {}
+
+
 def ScenarioNames(filename=None) -> typing.List[str]:
-    """The named scenarios of a scenario file, in file order."""
+    """The named scenarios of a scenario file, in file order (read once per
+    file version: every LoadScenario of a named scenario asks)."""
     import yaml
     path = Path(filename) if filename else DefaultScenariosFile()
     try:
-        data = yaml.safe_load(path.read_text())
+        key = (str(path), path.stat().st_mtime_ns)
     except FileNotFoundError:
         raise ValueError(f"scenario file not found: {path}") from None
+    if key in _NAMES:
+        return list(_NAMES[key])
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    try:
+        data = yaml.load(path.read_text(), Loader=loader)
     except yaml.YAMLError as e:
         raise ValueError(f"scenario file {path} is not valid YAML: "
                          f"{str(e).splitlines()[0]}") from None
     if not isinstance(data, dict):
         raise ValueError(f"scenario file {path} must map names to "
                          f"scenarios")
+    _NAMES[key] = list(data)
     return list(data)
 
 

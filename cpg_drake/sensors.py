@@ -31,15 +31,6 @@ def QuaternionToRpy(q_wxyz) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
-def QuaternionToRotation(q_wxyz) -> np.ndarray:
-    """R_WB (3x3) of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = np.asarray(q_wxyz, dtype=float) / np.linalg.norm(q_wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 class BodyStateSensor(LeafSystem):
     """Body pose in roll-pitch-yaw and the joint state, from the plant state.
 
