@@ -43,12 +43,12 @@ joint commands stay continuous through a speed or gait change.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
+from cpg_drake.cpg_kernel import EvaluateCpgUnit, PackRuntime
 from cpg_drake.fourier import FourierSeries
 from cpg_drake.gaits import NUM_LEGS, Gait
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
@@ -133,6 +133,13 @@ class CpgParams:
                    period=periods.pop(), **kwargs)
 
 
+def SameValues(a, b, atol: float = 1e-12) -> bool:
+    """np.allclose(a, b, rtol=0, atol=atol) for same-shape arrays, in a
+    few microseconds instead of ~50 (run-time changes come at 10 Hz)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and float(np.max(np.abs(a - b))) <= atol
+
+
 @dataclasses.dataclass(frozen=True)
 class _Blend:
     """A C¹ blend from ``start`` to ``end`` over [t0, t0 + duration]: the
@@ -176,7 +183,7 @@ class _Blend:
         """A blend from the value and rate at t to ``end``; an unchanged
         target keeps the blend that is already running."""
         end = np.asarray(end, dtype=float)
-        if np.allclose(self.end, end, rtol=0.0, atol=1e-12):
+        if SameValues(self.end, end):
             return self
         current, rate = self.At(t)
         return _Blend(np.array(current, dtype=float, copy=True), end.copy(),
@@ -206,6 +213,7 @@ class _Runtime:
     signs: np.ndarray          # s_i of κ_i, fixed when the unit is built
     steady_coefficients: tuple  # (a0, A, B, κ, 1/κ) of coefficients.end
     steady_network: tuple      # (W, α, rates, ω) of network.end
+    packed: np.ndarray         # all of it for the compiled kernel
 
     def Coefficients(self, t):
         """(a0, A, B, κ, 1/κ, d(a, b)/dt or None) at time t."""
@@ -262,20 +270,70 @@ def _MakeRuntime(params: CpgParams, signs, coefficients: _Blend | None = None,
     off = np.asarray(params.phase_offsets, dtype=float)
     packed = _PackNetwork(params.network, params.period)
     coefficients = coefficients or _Blend(coef, coef)
+    offsets = offsets or _Blend(off, off)
     network = network or _Blend(packed, packed)
     return _Runtime(
         regulation_gain=params.regulation_gain,
         reflex_gain_floor=params.reflex_gain_floor,
         harmonics=np.arange(1, params.num_harmonics + 1, dtype=float),
         coefficients=coefficients,
-        offsets=offsets or _Blend(off, off),
+        offsets=offsets,
         network=network,
         params=params,
         signs=signs,
         steady_coefficients=_SplitCoefficients(coefficients.end,
                                                params.reflex_gain_floor,
                                                signs),
-        steady_network=_UnpackNetwork(network.end))
+        steady_network=_UnpackNetwork(network.end),
+        packed=PackRuntime(
+            params.num_harmonics, params.regulation_gain,
+            params.reflex_gain_floor, signs,
+            *((b.t0, b.duration, b.start, b.end, b.start_rate)
+              for b in (coefficients, offsets, network))))
+
+
+def EvaluateReference(rt: _Runtime, t: float, z, reflex) -> np.ndarray:
+    """The unit's evaluation [ẋ (8), ψ̇ (4), θ (4), θ̇ (4)] in numpy: the
+    reference the compiled kernel is tested against."""
+    z = np.asarray(z, dtype=float)
+    reflex = np.asarray(reflex, dtype=float)
+    a0, A, B, kappa, inv_kappa, dcoef = rt.Coefficients(t)
+    W, alpha, rates, omega = rt.Network(t)
+    x = z[:NUM_NEURONS]
+    psi = z[NUM_NEURONS:]
+    phases = np.outer(psi, rt.harmonics)                 # (4, N): nψ_i
+    C, S = np.cos(phases), np.sin(phases)
+    # Eq. 3 with the Eq. 5 regulation and the reflex on neurons 1..4.
+    R = np.zeros(NUM_NEURONS)
+    R[:NUM_LEGS] = rt.regulation_gain * (C[:, 0] - x[:NUM_LEGS])
+    xdot = rates * (-x + alpha * np.tanh(W @ x) + R)
+    xdot[:NUM_LEGS] += reflex * inv_kappa
+    # The oscillators' phase rate Ω = ω + 2π ḟ.
+    _, doff = rt.offsets.At(t)
+    Omega = (np.full(NUM_LEGS, omega) if doff is None
+             else omega + 2.0 * np.pi * doff)
+    # Eq. 4 and its time derivative.
+    dev = x[:NUM_LEGS] - C[:, 0]
+    theta = a0 + np.einsum("ij,ij->i", A, C) + \
+        np.einsum("ij,ij->i", B, S) + kappa * dev
+    nOmega = Omega[:, None] * rt.harmonics               # dφ_ni/dt
+    theta_dot = np.einsum("ij,ij->i", B * nOmega, C) - \
+        np.einsum("ij,ij->i", A * nOmega, S) + \
+        kappa * (xdot[:NUM_LEGS] + Omega * S[:, 0])
+    if dcoef is not None:
+        da, db = dcoef[0], dcoef[1]
+        theta_dot = theta_dot + da[:, 0] + \
+            np.einsum("ij,ij->i", da[:, 1:], C) + \
+            np.einsum("ij,ij->i", db[:, 1:], S)
+        # dκ/dt = s d|a_1|/dt above the floor, 0 below it.
+        a1 = A[:, 0]
+        moving = np.abs(a1) >= rt.reflex_gain_floor
+        dkappa = np.where(moving, rt.signs * np.sign(a1) * da[:, 1], 0.0)
+        theta_dot = theta_dot + dkappa * dev
+    return np.concatenate([xdot, Omega, theta, theta_dot])
+
+
+_NO_REFLEX = np.zeros(NUM_LEGS)
 
 
 class CpgRunTimeChanges:
@@ -329,6 +387,7 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
         - velocity
         - neurons
         - phase
+        - desired_state
 
     Ports:
         reflex (4): reflex joint velocity per leg LF, RF, LH, RH (rad/s);
@@ -338,6 +397,7 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
         neurons (8): the RNN state x, for logging.
         phase (4): each leg's gait phase φ_1i / 2π in [0, 1); a leg is in
             stance for phase < duty factor (touchdown at 0).
+        desired_state (8): θ (4) then θ̇ (4), what the plant's PD tracks.
     """
 
     def __init__(self, params: CpgParams, name: str = "cpg_unit"):
@@ -350,33 +410,31 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
         x0 = self._InitialState(params, 0.0)
         self.DeclareContinuousState(BasicVector(x0))
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
-        # Derivatives, θ and θ̇ come from one evaluation, cached until time,
-        # state, parameters or the reflex input change.
-        self._num_states = x0.size
-        self._evaluation_cache = self.DeclareCacheEntry(
-            description="evaluation",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(
-                    np.zeros(x0.size + 2 * NUM_LEGS)),
-                calc=self._CalcEvaluation),
-            prerequisites_of_calc={self.all_sources_ticket()})
+        # The compiled evaluation costs about a microsecond, less than a
+        # cache entry's bookkeeping, so the command port and the derivatives
+        # each run it.
+        self._rates = np.zeros(x0.size)
+        self._command = np.zeros(2 * NUM_LEGS)
         self._position_port = self.DeclareVectorOutputPort(
-            "position", NUM_LEGS, self._CalcPosition,
-            prerequisites_of_calc={self._evaluation_cache.ticket()})
+            "position", NUM_LEGS, self._CalcPosition)
         self._velocity_port = self.DeclareVectorOutputPort(
-            "velocity", NUM_LEGS, self._CalcVelocity,
-            prerequisites_of_calc={self._evaluation_cache.ticket()})
+            "velocity", NUM_LEGS, self._CalcVelocity)
         self._neurons_port = self.DeclareVectorOutputPort(
             "neurons", NUM_NEURONS, self._CalcNeurons,
             prerequisites_of_calc={self.xc_ticket()})
         self._phase_port = self.DeclareVectorOutputPort(
             "phase", NUM_LEGS, self._CalcPhase,
             prerequisites_of_calc={self.xc_ticket()})
+        self._desired_state_port = self.DeclareVectorOutputPort(
+            "desired_state", 2 * NUM_LEGS, self._CalcDesiredState)
 
     # --- Port accessors (Drake style). ---
 
     def get_reflex_input_port(self):
         return self._reflex_port
+
+    def get_desired_state_output_port(self):
+        return self._desired_state_port
 
     def get_position_output_port(self):
         return self._position_port
@@ -448,7 +506,7 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
             raise ValueError(f"transition_s must be >= 0, got {d!r}")
         current, _ = rt.offsets.At(t)
         offsets = np.asarray(params.phase_offsets, dtype=float)
-        if not np.allclose(offsets, rt.offsets.end, rtol=0.0, atol=1e-12):
+        if not SameValues(offsets, rt.offsets.end):
             # The shortest way round the cycle.
             offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
         context.get_mutable_abstract_parameter(self._params_index).set_value(
@@ -469,72 +527,35 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
 
     # --- Dynamics. ---
 
-    def _Reflex(self, context, t):
-        if not self._reflex_port.HasValue(context):
-            return 0.0
-        r = self._reflex_port.Eval(context)
-        if not math.isfinite(r.sum()):  # cheaper than np.isfinite(r).all()
+    def _Evaluate(self, context, rates, command) -> None:
+        """Runs the compiled ``cpg_kernel.EvaluateCpgUnit`` (the same
+        arithmetic as ``EvaluateReference``) into rates and command."""
+        t = context.get_time()
+        reflex = (self._reflex_port.Eval(context)
+                  if self._reflex_port.HasValue(context) else _NO_REFLEX)
+        if not EvaluateCpgUnit(
+                t, context.get_continuous_state_vector().get_value(), reflex,
+                context.get_abstract_parameter(
+                    self._params_index).get_value().packed,
+                rates, command):
             raise RuntimeError(
                 f"CpgUnit '{self.get_name()}': non-finite reflex input "
-                f"{np.asarray(r).tolist()} at t = {t:.4f} s")
-        return r
+                f"{np.asarray(reflex).tolist()} at t = {t:.4f} s")
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        derivatives.get_mutable_vector().SetFromVector(
-            self._evaluation_cache.Eval(context)[:self._num_states])
+        self._Evaluate(context, derivatives.get_mutable_vector()
+                       .get_mutable_value(), self._command)
 
-    def _CalcEvaluation(self, context, value):
-        """[ẋ (8), ψ̇ (4), θ (4), θ̇ (4)] in one pass, cached: within a
-        simulator step the plant reads θ, θ̇ and the integrator asks for
-        ẋ, ψ̇ at the same time, state and input, so this runs once per step.
-        """
-        rt = self._Runtime(context)
-        t = context.get_time()
-        z = context.get_continuous_state_vector().CopyToVector()
-        a0, A, B, kappa, inv_kappa, dcoef = rt.Coefficients(t)
-        W, alpha, rates, omega = rt.Network(t)
-        x = z[:NUM_NEURONS]
-        psi = z[NUM_NEURONS:]
-        phases = np.outer(psi, rt.harmonics)                 # (4, N): nψ_i
-        C, S = np.cos(phases), np.sin(phases)
-        # Eq. 3 with the Eq. 5 regulation and the reflex on neurons 1..4.
-        R = np.zeros(NUM_NEURONS)
-        R[:NUM_LEGS] = rt.regulation_gain * (C[:, 0] - x[:NUM_LEGS])
-        xdot = rates * (-x + alpha * np.tanh(W @ x) + R)
-        xdot[:NUM_LEGS] += self._Reflex(context, t) * inv_kappa
-        # The oscillators' phase rate Ω = ω + 2π ḟ.
-        _, doff = rt.offsets.At(t)
-        Omega = (np.full(NUM_LEGS, omega) if doff is None
-                 else omega + 2.0 * np.pi * doff)
-        # Eq. 4 and its time derivative.
-        dev = x[:NUM_LEGS] - C[:, 0]
-        theta = a0 + np.einsum("ij,ij->i", A, C) + \
-            np.einsum("ij,ij->i", B, S) + kappa * dev
-        nOmega = Omega[:, None] * rt.harmonics               # dφ_ni/dt
-        theta_dot = np.einsum("ij,ij->i", B * nOmega, C) - \
-            np.einsum("ij,ij->i", A * nOmega, S) + \
-            kappa * (xdot[:NUM_LEGS] + Omega * S[:, 0])
-        if dcoef is not None:
-            da, db = dcoef[0], dcoef[1]
-            theta_dot = theta_dot + da[:, 0] + \
-                np.einsum("ij,ij->i", da[:, 1:], C) + \
-                np.einsum("ij,ij->i", db[:, 1:], S)
-            # dκ/dt = s d|a_1|/dt above the floor, 0 below it.
-            a1 = A[:, 0]
-            moving = np.abs(a1) >= rt.reflex_gain_floor
-            dkappa = np.where(moving, rt.signs * np.sign(a1) * da[:, 1], 0.0)
-            theta_dot = theta_dot + dkappa * dev
-        value.set_value(np.concatenate([xdot, Omega, theta, theta_dot]))
+    def _CalcDesiredState(self, context, output):
+        self._Evaluate(context, self._rates, output.get_mutable_value())
 
     def _CalcPosition(self, context, output):
-        n = self._num_states
         output.SetFromVector(
-            self._evaluation_cache.Eval(context)[n:n + NUM_LEGS])
+            self._desired_state_port.Eval(context)[:NUM_LEGS])
 
     def _CalcVelocity(self, context, output):
-        n = self._num_states + NUM_LEGS
         output.SetFromVector(
-            self._evaluation_cache.Eval(context)[n:n + NUM_LEGS])
+            self._desired_state_port.Eval(context)[NUM_LEGS:])
 
     def _CalcPhase(self, context, output):
         psi = context.get_continuous_state_vector().CopyToVector()[

@@ -123,7 +123,7 @@ from pydrake.systems.primitives import (ConstantVectorSource, Integrator,
                                         WrapToSystem)
 
 from cpg_drake.cpg_unit import (CpgParams, CpgRunTimeChanges, NeuronGains,
-                                NeuronSigns,
+                                NeuronSigns, SameValues,
                                 _Blend, _PackNetwork, _UnpackNetwork)
 from cpg_drake.gaits import NUM_LEGS, Gait
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
@@ -135,9 +135,6 @@ _NUM_PACKED_NETWORK = NUM_NEURONS * NUM_NEURONS + 2 * NUM_NEURONS + 1
 
 
 # The blends and the network packing are cpg_unit's: the same semantics.
-_SAME = dict(rtol=0.0, atol=1e-12)   # cpg_unit's "unchanged target" test
-
-
 @dataclasses.dataclass
 class _Book:
     """Everything a context holds, as numbers (the ``storage`` parameter)."""
@@ -458,6 +455,7 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
         - velocity
         - neurons
         - phase
+        - desired_state
     """
 
     def __init__(self, params: CpgParams, name: str = "cpg_unit"):
@@ -578,6 +576,8 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
             ("neurons", X),
             ("position", [(IY, _ROW_THETA + i) for i in range(L)]),
             ("velocity", [(IY, _ROW_THETADOT + i) for i in range(L)]),
+            ("desired_state", [(IY, _ROW_THETA + i) for i in range(L)] +
+             [(IY, _ROW_THETADOT + i) for i in range(L)]),
             ("phase_raw", [(IP, lay.PR_PHASE + i) for i in range(L)]),
         ]
         router = Add("router", _MakeSelector(inputs, outputs, IZERO))
@@ -603,6 +603,7 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
         builder.ExportOutput(port("velocity"), "velocity")
         builder.ExportOutput(port("neurons"), "neurons")
         builder.ExportOutput(phase_wrap.get_output_port(), "phase")
+        builder.ExportOutput(port("desired_state"), "desired_state")
         builder.BuildInto(self)
         self.set_name(name)
 
@@ -649,6 +650,9 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
 
     def get_phase_output_port(self):
         return self.get_output_port(3)
+
+    def get_desired_state_output_port(self):
+        return self.get_output_port(4)
 
     @property
     def num_harmonics(self) -> int:
@@ -743,7 +747,7 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
             raise ValueError(f"transition_s must be >= 0, got {d!r}")
         current, _ = book.offsets.At(t)
         offsets = np.asarray(params.phase_offsets, dtype=float)
-        if not np.allclose(offsets, book.offsets.end, **_SAME):
+        if not SameValues(offsets, book.offsets.end):
             offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
         new = self._BookFromParams(params)
         new.coefficients = book.coefficients.Retarget(

@@ -10,6 +10,7 @@ analysis and the three reflexes, Figs. 4-5) and loggers.
       │                         rpy_balance, collision, body_balance reflexes
       │                                    Adder ─> Demultiplexer
       └── desired_state <── MatrixGain <── Multiplexer <── cpg_{joint} ×4
+                                                  └─> cpg_joint_command (logged)
 """
 
 from __future__ import annotations
@@ -55,8 +56,8 @@ class CpgController:
 
     Attributes:
         units: CpgUnit per joint type, in JOINT_TYPES order.
-        desired: The multiplexer whose output is the 16 commanded joint
-            angles then the 16 rates, [joint type, leg] layout.
+        desired: The system whose output is the 16 commanded joint angles
+            then the 16 rates, [joint type, leg] layout.
     """
 
     units: list
@@ -179,10 +180,10 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
     commands go through a PidController to the actuation input instead.
 
     Returns:
-        (units, desired_state_mux): the units, in JOINT_TYPES order, named
-        ``cpg_<joint type>``, and the Multiplexer whose output is the 32
-        commanded joint positions then velocities in [joint type, leg]
-        layout.
+        (units, joint_command): the units, in JOINT_TYPES order, named
+        ``cpg_<joint type>``, and the system ``cpg_joint_command`` whose
+        output is the 32 commanded joint positions then velocities in
+        [joint type, leg] layout.
     """
     if len(params) != len(JOINT_TYPES):
         raise ValueError(f"AddCpgController needs one CpgParams per joint "
@@ -196,16 +197,22 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
                          f"use 'python' or 'fast'")
     units = [builder.AddNamedSystem(f"cpg_{joint}", Make(p, joint))
              for joint, p in zip(JOINT_TYPES, params)]
-    mux = builder.AddNamedSystem(
-        "cpg_desired_state", Multiplexer([NUM_LEGS] * (2 * len(units))))
+    # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps
+    # the Python calls per step down. `per_unit` reorders the stacked ports
+    # into the command layout [q_cmd (16); v_cmd (16)].
+    stacked = builder.AddNamedSystem(
+        "cpg_desired_states", Multiplexer([2 * NUM_LEGS] * len(units)))
     for k, unit in enumerate(units):
-        builder.Connect(unit.get_position_output_port(),
-                        mux.get_input_port(k))
-        builder.Connect(unit.get_velocity_output_port(),
-                        mux.get_input_port(len(units) + k))
+        builder.Connect(unit.get_desired_state_output_port(),
+                        stacked.get_input_port(k))
+    per_unit = _CommandLayout(len(units))
+    command = builder.AddNamedSystem("cpg_joint_command",
+                                     MatrixGain(per_unit))
+    builder.Connect(stacked.get_output_port(), command.get_input_port())
     to_actuators = builder.AddNamedSystem(
-        "command_to_actuator_order", MatrixGain(indices.DesiredStateGain()))
-    builder.Connect(mux.get_output_port(), to_actuators.get_input_port())
+        "command_to_actuator_order",
+        MatrixGain(indices.DesiredStateGain() @ per_unit))
+    builder.Connect(stacked.get_output_port(), to_actuators.get_input_port())
     if robot_config is None or robot_config.pd_controlled:
         # SAP applies the actuators' PD gains implicitly, inside the solve.
         builder.Connect(to_actuators.get_output_port(),
@@ -231,7 +238,20 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
         for unit in units:
             builder.Connect(zero.get_output_port(),
                             unit.get_reflex_input_port())
-    return units, mux
+    return units, command
+
+
+def _CommandLayout(num_units: int) -> np.ndarray:
+    """(32, 32) permutation from the units' stacked [θ; θ̇] ports to the
+    command layout [θ of every unit; θ̇ of every unit]."""
+    n = 2 * NUM_LEGS * num_units
+    P = np.zeros((n, n))
+    for k in range(num_units):
+        for i in range(NUM_LEGS):
+            P[k * NUM_LEGS + i, 2 * NUM_LEGS * k + i] = 1.0
+            P[(num_units + k) * NUM_LEGS + i,
+              2 * NUM_LEGS * k + NUM_LEGS + i] = 1.0
+    return P
 
 
 @dataclasses.dataclass

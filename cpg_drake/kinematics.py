@@ -1,4 +1,5 @@
-"""Analytic kinematics of one leg of the quadruped (numpy, vectorized).
+"""Analytic kinematics of one leg of the quadruped (numpy, vectorized; the
+observer's per-tick call, `LegKinematics`, compiled with numba).
 
 Frames (Drake monogram notation):
   * B: the body frame, at the body box center, x forward, y left, z up.
@@ -33,7 +34,9 @@ tests/test_kinematics.py checks that the URDF agrees.
 from __future__ import annotations
 
 import dataclasses
+import math
 
+import numba
 import numpy as np
 
 from cpg_drake.gaits import LEGS, NUM_LEGS
@@ -323,3 +326,90 @@ def InverseJacobian(leg, q4, slider=0.0, geometry: LegGeometry | None = None,
                 f"damping > 0")
         inv = np.linalg.inv(Jc)
     return _CONSTRAINED_RATES @ inv
+
+
+@numba.njit(cache=True, nogil=True)
+def _LegKinematicsKernel(q, L1, L2, L3, damping, p_HF, J_inv):
+    """FootPosition and InverseJacobian of the four legs at zero slider
+    compression, compiled: q is (4 joints, 4 legs); writes p_HF (4, 3) and
+    J_inv (4, 4, 3). Returns False at a singular configuration (only
+    possible with damping 0)."""
+    for i in range(4):
+        phi = q[0, i]
+        th1 = q[1, i]
+        th12 = th1 + q[2, i]
+        th123 = th12 + q[3, i]
+        s1, c1 = math.sin(th1), math.cos(th1)
+        s12, c12 = math.sin(th12), math.cos(th12)
+        s123, c123 = math.sin(th123), math.cos(th123)
+        x_l = -(L1 * s1 + L2 * s12 + L3 * s123)
+        z_l = -(L1 * c1 + L2 * c12 + L3 * c123)
+        sp, cp = math.sin(phi), math.cos(phi)
+        p_HF[i, 0] = x_l
+        p_HF[i, 1] = -sp * z_l
+        p_HF[i, 2] = cp * z_l
+        dx = (-(L1 * c1 + L2 * c12 + L3 * c123), -(L2 * c12 + L3 * c123),
+              -(L3 * c123))
+        dz = (L1 * s1 + L2 * s12 + L3 * s123, L2 * s12 + L3 * s123,
+              L3 * s123)
+        # Jc = J @ _CONSTRAINED_RATES: columns roll, pitch - ankle,
+        # knee - ankle.
+        Jc = np.empty((3, 3))
+        Jc[0, 0] = 0.0
+        Jc[1, 0] = -cp * z_l
+        Jc[2, 0] = -sp * z_l
+        for col in range(2):
+            ddx = dx[col] - dx[2]
+            ddz = dz[col] - dz[2]
+            Jc[0, col + 1] = ddx
+            Jc[1, col + 1] = -sp * ddz
+            Jc[2, col + 1] = cp * ddz
+        if damping > 0.0:
+            M = Jc.T @ Jc
+            for k in range(3):
+                M[k, k] += damping * damping
+            rhs = Jc.T.copy()
+        else:
+            M = Jc
+            rhs = np.eye(3)
+        det = (M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1])
+               - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
+               + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]))
+        if damping <= 0.0 and abs(det) < 1e-10:
+            return False
+        adj = np.empty((3, 3))
+        adj[0, 0] = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
+        adj[0, 1] = M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]
+        adj[0, 2] = M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]
+        adj[1, 0] = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
+        adj[1, 1] = M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
+        adj[1, 2] = M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]
+        adj[2, 0] = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
+        adj[2, 1] = M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]
+        adj[2, 2] = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        inv = (adj @ rhs) / det
+        for c in range(3):
+            J_inv[i, 0, c] = inv[0, c]
+            J_inv[i, 1, c] = inv[1, c]
+            J_inv[i, 2, c] = inv[2, c]
+            J_inv[i, 3, c] = -(inv[1, c] + inv[2, c])
+    return True
+
+
+def LegKinematics(q, geometry: LegGeometry | None = None,
+                  damping: float = 0.0):
+    """(p_HF (4, 3), J_inv (4, 4, 3)) of the four legs at zero slider
+    compression, for q of shape (4 joints, 4 legs): `FootPosition` and
+    `InverseJacobian` of every leg in one compiled call (the observer's
+    per-tick kinematics)."""
+    g = _Geometry(geometry)
+    q = np.ascontiguousarray(q, dtype=float)
+    if q.shape != (4, NUM_LEGS):
+        raise ValueError(f"q must have shape (4, {NUM_LEGS}), got {q.shape}")
+    p_HF = np.empty((NUM_LEGS, 3))
+    J_inv = np.empty((NUM_LEGS, 4, 3))
+    if not _LegKinematicsKernel(q, g.thigh_length, g.shank_length,
+                                g.foot_length, float(damping), p_HF, J_inv):
+        raise ValueError("LegKinematics: singular configuration (straight "
+                         "knee?); pass damping > 0")
+    return p_HF, J_inv

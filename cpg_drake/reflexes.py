@@ -25,7 +25,7 @@ from cpg_drake.state_analysis import (BodyBalanceConfig, CollisionConfig,
 
 def CapSpeed(v, max_speed):
     """Scales each row of v (foot velocities) down to at most max_speed."""
-    speed = np.linalg.norm(v, axis=1, keepdims=True)
+    speed = np.sqrt(np.einsum("ij,ij->i", v, v))[:, None]
     return v * np.minimum(1.0, max_speed / np.maximum(speed, 1e-12))
 
 
@@ -62,8 +62,10 @@ class _ReflexModule(LeafSystem):
         """The module's output for one analysis (16,)."""
         if not self._config.enabled:
             return np.zeros(4 * NUM_LEGS)
-        return np.clip(JointRates(analysis, self.FootVelocities(analysis)),
-                       -self._max_rate, self._max_rate)
+        # np.minimum/maximum: np.clip costs several times more per call.
+        return np.minimum(np.maximum(
+            JointRates(analysis, self.FootVelocities(analysis)),
+            -self._max_rate), self._max_rate)
 
     def _CalcReflex(self, context, output):
         output.SetFromVector(self.Reflex(self._analysis_port.Eval(context)))

@@ -10,6 +10,8 @@ the plant's outputs.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
@@ -61,13 +63,23 @@ class BodyStateSensor(LeafSystem):
         self.DeclareVectorOutputPort("body_pose_rpy", 6, self._CalcPose)
         self.DeclareVectorOutputPort("body_velocity", 6, self._CalcVelocity)
         self._selector = indices.StateSelector()
+        self._base_q = [int(k) for k in indices.base_q_index]
         self.DeclareVectorOutputPort("joint_state", 32, self._CalcJoints)
 
     def _CalcPose(self, context, output):
         x = self._state_port.Eval(context)
-        qb = x[self._indices.base_q_index]
-        output.SetFromVector(np.concatenate([qb[4:7],
-                                             QuaternionToRpy(qb[:4])]))
+        i = self._base_q
+        # QuaternionToRpy for one quaternion, in scalar math (per tick).
+        w, qx, qy, qz = x[i[0]], x[i[1]], x[i[2]], x[i[3]]
+        n = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+        w, qx, qy, qz = w / n, qx / n, qy / n, qz / n
+        out = output.get_mutable_value()
+        out[0], out[1], out[2] = x[i[4]], x[i[5]], x[i[6]]
+        out[3] = math.atan2(2 * (w * qx + qy * qz),
+                            1 - 2 * (qx * qx + qy * qy))
+        out[4] = math.asin(min(1.0, max(-1.0, 2 * (w * qy - qz * qx))))
+        out[5] = math.atan2(2 * (w * qz + qx * qy),
+                            1 - 2 * (qy * qy + qz * qz))
 
     def _CalcVelocity(self, context, output):
         x = self._state_port.Eval(context)

@@ -19,9 +19,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from cpg_drake.gaits import NUM_LEGS
-from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, FootPosition,
-                                  InverseJacobian, LegGeometry)
-from cpg_drake.gaits import LEGS
+from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, LegGeometry,
+                                  LegKinematics)
 
 
 @dataclasses.dataclass
@@ -281,9 +280,8 @@ class StateAnalysis:
 
     def __post_init__(self):
         # Immutable, so Drake's state clone (a deepcopy) can share it.
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, np.ndarray):
+        for value in self.__dict__.values():
+            if type(value) is np.ndarray:
                 value.setflags(write=False)
 
     def __deepcopy__(self, memo):
@@ -393,9 +391,7 @@ class StateAnalysisObserver(LeafSystem):
         R_d = RotationRpy((0.0, 0.0, yaw_d))
         # Foot positions and Jacobians depend only on the joint angles (the
         # knee sign matters to IK only), so the legs go in one stacked call.
-        p_HF = FootPosition(LEGS[0], q.T, 0.0, g)
-        J_inv = InverseJacobian(LEGS[0], q.T, 0.0, g,
-                                damping=c.jacobian_damping)
+        p_HF, J_inv = LegKinematics(q, g, damping=c.jacobian_damping)
         f_W = np.asarray(forces).reshape(NUM_LEGS, 3)
         f_B = f_W @ R            # rows: Rᵀ f
         phase = np.asarray(phase)

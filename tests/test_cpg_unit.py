@@ -4,7 +4,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from cpg_drake.cpg_unit import CpgParams, CpgUnit
+from cpg_drake.cpg_kernel import EvaluateCpgUnit
+from cpg_drake.cpg_unit import CpgParams, CpgUnit, EvaluateReference
 from cpg_drake.fourier import FourierSeries
 from cpg_drake.gaits import GetGait
 from cpg_drake.network import AppendixBPreset, ConstructNetwork
@@ -34,7 +35,9 @@ def test_ports():
     assert unit.get_reflex_input_port().size() == 4
     names = [unit.get_output_port(i).get_name()
              for i in range(unit.num_output_ports())]
-    assert names == ["position", "velocity", "neurons", "phase"]
+    assert names == ["position", "velocity", "neurons", "phase",
+                     "desired_state"]
+    assert unit.get_desired_state_output_port().size() == 8
     assert unit.get_position_output_port().size() == 4
     assert unit.get_velocity_output_port().size() == 4
     assert unit.get_neurons_output_port().size() == 8
@@ -208,3 +211,39 @@ def test_bad_params():
     with pytest.raises(ValueError, match="finite"):
         CpgParams(network=TROT, a=np.full((4, 7), np.inf),
                   b=np.zeros((4, 7)), period=1.0)
+
+
+def test_desired_state_is_position_then_velocity():
+    unit = CpgUnit(_KneeParams())
+    context = unit.CreateDefaultContext()
+    context.SetTime(0.37)
+    unit.get_reflex_input_port().FixValue(context, [0.3, 0.0, -0.2, 0.1])
+    np.testing.assert_array_equal(
+        unit.get_desired_state_output_port().Eval(context),
+        np.concatenate([unit.get_position_output_port().Eval(context),
+                        unit.get_velocity_output_port().Eval(context)]))
+
+
+@pytest.mark.parametrize("t", [0.0, 0.25, 0.5, 0.9, 1.2, 2.0])
+def test_compiled_kernel_matches_the_numpy_reference(t):
+    """The compiled evaluation equals the numpy one, steady and inside
+    coefficient, offset and network blends (with a start rate: a retarget
+    in the middle of a blend)."""
+    params = _KneeParams()
+    unit = CpgUnit(params)
+    context = unit.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    context.SetTime(0.2)
+    unit.SetFourierCoefficients(context, params.a * 1.4, params.b * 0.6, 1.0)
+    context.SetTime(0.5)
+    unit.SetFourierCoefficients(context, params.a * 0.8, params.b, 0.6)
+    unit.SetGait(context, GetGait("walk"), network=WALK, transition_s=0.8)
+    runtime = unit._Runtime(context)
+    for _ in range(5):
+        z = np.concatenate([rng.normal(size=8), rng.uniform(-7, 7, 4)])
+        reflex = rng.normal(size=4)
+        rates, command = np.zeros(12), np.zeros(8)
+        assert EvaluateCpgUnit(t, z, reflex, runtime.packed, rates, command)
+        reference = EvaluateReference(runtime, t, z, reflex)
+        np.testing.assert_allclose(np.concatenate([rates, command]),
+                                   reference, rtol=1e-12, atol=1e-12)

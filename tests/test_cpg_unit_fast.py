@@ -64,10 +64,11 @@ def test_ports_and_default_context():
     assert unit.get_reflex_input_port().size() == 4
     names = [unit.get_output_port(i).get_name()
              for i in range(unit.num_output_ports())]
-    assert names == ["position", "velocity", "neurons", "phase"]
+    assert names == ["position", "velocity", "neurons", "phase",
+                     "desired_state"]
     sizes = [unit.get_output_port(i).size()
              for i in range(unit.num_output_ports())]
-    assert sizes == [4, 4, 8, 4]
+    assert sizes == [4, 4, 8, 4, 8]
     assert unit.num_harmonics == 6
     context = unit.CreateDefaultContext()
     assert context.num_continuous_states() == 12     # [x; ψ], as CpgUnit

@@ -10,7 +10,8 @@ from cpg_drake.gaits import LEGS
 from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, FootPosition,
                                   FootPositionInBody, InverseJacobian,
                                   InverseKinematics, InverseKinematicsInBody,
-                                  Jacobian, LegGeometry, LegIndex)
+                                  Jacobian, LegGeometry, LegIndex,
+                                  LegKinematics)
 from cpg_drake.robot import (JOINT_TYPES, SLIDER, AddQuadruped, JointName,
                              LinkName, RobotConfig)
 
@@ -234,3 +235,26 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="knee_bend_signs"):
         LegGeometry(knee_bend_signs=(1, 1, 1, 0))
     assert LegIndex("RH") == 3 and LegIndex(2) == 2
+
+
+@pytest.mark.parametrize("damping", [0.05, 0.0])
+def test_compiled_leg_kinematics_match_the_numpy_functions(damping):
+    """The observer's compiled per-tick call equals FootPosition and
+    InverseJacobian of every leg."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = rng.uniform(-1.2, 1.2, (4, 4))      # (joint, leg)
+        q[2] = np.where(np.abs(q[2]) < 0.2, 0.5, q[2])   # bent knees
+        p_HF, J_inv = LegKinematics(q, damping=damping)
+        np.testing.assert_allclose(p_HF, FootPosition("LF", q.T),
+                                   atol=1e-13)
+        expected = InverseJacobian("LF", q.T, damping=damping)
+        np.testing.assert_allclose(J_inv, expected, rtol=1e-9,
+                                   atol=1e-11 * np.abs(expected).max())
+
+
+def test_compiled_leg_kinematics_rejects_bad_input():
+    with pytest.raises(ValueError, match="shape"):
+        LegKinematics(np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="singular"):
+        LegKinematics(np.zeros((4, 4)), damping=0.0)   # straight legs
