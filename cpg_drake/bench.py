@@ -17,7 +17,6 @@ and wall time per simulated second; plus the overhead ratio
 wall(full) / wall(floor).
 """
 
-import dataclasses
 import platform
 import statistics
 import time
@@ -27,7 +26,8 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
-                                        TrajectorySource)
+                                        Multiplexer, TrajectorySource,
+                                        ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from cpg_drake.robot import AddQuadruped, QuadrupedIndices
@@ -59,8 +59,11 @@ def MakeReplayDiagram(scenario, t, joint_command):
     return diagram, plant
 
 
-def MakeCpgOnlyDiagram(params, implementation: str = "python"):
-    """The four CPG units alone, reflex inputs at zero."""
+def MakeCpgOnlyDiagram(params, implementation: str = "python",
+                       time_step: float = 1e-3):
+    """The four CPG units alone, reflex inputs at zero, their desired
+    states sampled every ``time_step`` by a ZeroOrderHold (as the discrete
+    plant samples them)."""
     from cpg_drake.cpg_unit import CpgUnit
     from cpg_drake.robot import JOINT_TYPES
     if implementation == "fast":
@@ -70,32 +73,28 @@ def MakeCpgOnlyDiagram(params, implementation: str = "python"):
     builder = DiagramBuilder()
     zero = builder.AddNamedSystem("zero_reflex",
                                   ConstantVectorSource(np.zeros(4)))
-    for joint, p in zip(JOINT_TYPES, params):
+    stacked = builder.AddNamedSystem(
+        "cpg_desired_states", Multiplexer([8] * len(JOINT_TYPES)))
+    for k, (joint, p) in enumerate(zip(JOINT_TYPES, params)):
         unit = builder.AddNamedSystem(f"cpg_{joint}", Make(p, joint))
         builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
+        builder.Connect(unit.get_desired_state_output_port(),
+                        stacked.get_input_port(k))
+    sample = builder.AddNamedSystem(
+        "sample", ZeroOrderHold(time_step, 8 * len(JOINT_TYPES)))
+    builder.Connect(stacked.get_output_port(), sample.get_input_port())
     diagram = builder.Build()
     diagram.set_name("cpg_only")
     return diagram
 
 
-def _TimeAdvance(diagram, scenario, duration, setup=None, pull=()):
-    """Wall time of AdvanceTo(duration) (the build and setup not timed).
-
-    ``pull`` lists output ports to evaluate every step (as the plant would
-    pull the CPG's outputs), for diagrams without a consumer.
-    """
+def _TimeAdvance(diagram, scenario, duration, setup=None):
+    """Wall time of AdvanceTo(duration) (the build and setup not timed)."""
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
     if setup is not None:
         setup(context)
-    if pull:
-        def Monitor(root_context):
-            for system, port in pull:
-                port.Eval(system.GetMyContextFromRoot(root_context))
-            from pydrake.systems.framework import EventStatus
-            return EventStatus.Succeeded()
-        simulator.set_monitor(Monitor)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
@@ -118,8 +117,16 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
     scenario.output.plot = False
     samples = {"full": [], "full_fast": [], "floor": [], "cpg": [],
                "cpg_fast": []}
-    logs = None
+    params = MakeCpgParams(scenario.cpg.gait, scenario.speed_mps,
+                           scenario.cpg.step_height_m, scenario.cpg.network,
+                           scenario.cpg.regulation_gain,
+                           scenario.cpg.reflex_gain_floor)
+    pair_ratios = {"full": [], "full_fast": []}
+    # Interleaved: each repeat times every diagram once, so a slow spell of
+    # the shared machine hits all of them, and each repeat's floor replays
+    # that repeat's own commands.
     for n in range(repeats):
+        logs = None
         for name, implementation in (("full", "python"),
                                      ("full_fast", "fast")):
             scenario.cpg.implementation = implementation
@@ -132,10 +139,9 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                 logs = result.logs
             if progress:
                 progress(name, n)
-    scenario.cpg.implementation = "python"
-    t, command = logs["t_joint_command"], logs["joint_command"]
-    for n in range(repeats):
-        diagram, plant = MakeReplayDiagram(scenario, t, command)
+        scenario.cpg.implementation = "python"
+        diagram, plant = MakeReplayDiagram(scenario, logs["t_joint_command"],
+                                           logs["joint_command"])
         built_q0 = logs["plant_state"][:plant.num_positions(), 0]
 
         def Setup(context, plant=plant, q0=built_q0):
@@ -143,25 +149,21 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                                q0)
         samples["floor"].append(_TimeAdvance(diagram, scenario, duration,
                                              Setup))
+        for name in pair_ratios:
+            pair_ratios[name].append(samples[name][-1] /
+                                     samples["floor"][-1])
         if progress:
             progress("floor", n)
-    params = MakeCpgParams(scenario.cpg.gait, scenario.speed_mps,
-                           scenario.cpg.step_height_m, scenario.cpg.network,
-                           scenario.cpg.regulation_gain,
-                           scenario.cpg.reflex_gain_floor)
-    for n in range(repeats):
         for name, implementation in (("cpg", "python"), ("cpg_fast", "fast")):
             diagram = MakeCpgOnlyDiagram(params, implementation)
             units = [diagram.GetSubsystemByName(f"cpg_{j}") for j in
                      ("hip_roll", "hip_pitch", "knee", "ankle")]
-            pull = [(u, u.get_position_output_port()) for u in units]
-
             def Setup(context, units=units):
                 for u in units:
                     u.SetInitialState(u.GetMyMutableContextFromRoot(context),
                                       0.0)
             samples[name].append(_TimeAdvance(diagram, scenario, duration,
-                                              Setup, pull=pull))
+                                              Setup))
             if progress:
                 progress(name, n)
     results = {}
@@ -180,10 +182,14 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
         "time_step_s": scenario.plant_config.time_step,
         "integration_scheme": scenario.simulator_config.integration_scheme,
         "observer_rate_hz": scenario.reflexes.rate_hz,
-        "overhead_ratio": (results["full"]["median_wall_s"] /
-                           results["floor"]["median_wall_s"]),
-        "overhead_ratio_fast": (results["full_fast"]["median_wall_s"] /
-                                results["floor"]["median_wall_s"]),
+        # wall(full) / wall(floor) of the same repeat, median over repeats
+        # (the medians' ratio is in the entries below).
+        "overhead_ratio": statistics.median(pair_ratios["full"]),
+        "overhead_ratio_fast": statistics.median(pair_ratios["full_fast"]),
+        "overhead_ratio_samples": pair_ratios["full"],
+        "overhead_ratio_fast_samples": pair_ratios["full_fast"],
+        "overhead_ratio_of_medians": (results["full"]["median_wall_s"] /
+                                      results["floor"]["median_wall_s"]),
         "targets": {"overhead_ratio_max": 1.25,
                     "full_realtime_factor_min": 3.0},
         "machine": {"python": platform.python_version(),

@@ -187,3 +187,25 @@ def EvaluateCpgUnit(t, z, reflex, P, rates, command):
         command[i] = theta
         command[NUM_LEGS + i] = theta_dot
     return True
+
+
+def WarmUp() -> None:
+    """Compiles (or loads from numba's cache) the kernel now, so that its
+    first call -- about 0.4 s, once per process -- is not paid inside a
+    timed simulation."""
+    global _WARM
+    if _WARM:
+        return
+    n = 1
+    packed = PackRuntime(
+        n, 1.0, 0.1, np.ones(NUM_LEGS),
+        (0.0, 0.0, np.zeros(CoefficientSize(n)), np.zeros(CoefficientSize(n)),
+         None), (0.0, 0.0, np.zeros(NUM_LEGS), np.zeros(NUM_LEGS), None),
+        (0.0, 0.0, np.zeros(NETWORK_SIZE), np.zeros(NETWORK_SIZE), None))
+    EvaluateCpgUnit(0.0, np.zeros(NUM_NEURONS + NUM_LEGS), np.zeros(NUM_LEGS),
+                    packed, np.zeros(NUM_NEURONS + NUM_LEGS),
+                    np.zeros(2 * NUM_LEGS))
+    _WARM = True
+
+
+_WARM = False

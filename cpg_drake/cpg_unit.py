@@ -48,7 +48,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from cpg_drake.cpg_kernel import EvaluateCpgUnit, PackRuntime
+from cpg_drake.cpg_kernel import EvaluateCpgUnit, PackRuntime, WarmUp
 from cpg_drake.fourier import FourierSeries
 from cpg_drake.gaits import NUM_LEGS, Gait
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
@@ -403,6 +403,7 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
     def __init__(self, params: CpgParams, name: str = "cpg_unit"):
         super().__init__()
         self.set_name(name)
+        WarmUp()
         self._num_harmonics = params.num_harmonics
         self._signs = NeuronSigns(params.a[:, 1])
         self._params_index = self.DeclareAbstractParameter(

@@ -8,7 +8,7 @@ analysis and the three reflexes, Figs. 4-5) and loggers.
       ├─ generalized_acceleration ─> body_acceleration ─┤
       │                                     state_analysis (rate_hz)
       │                         rpy_balance, collision, body_balance reflexes
-      │                                    Adder ─> Demultiplexer
+      │                                    reflex_sum (per joint type)
       └── desired_state <── MatrixGain <── Multiplexer <── cpg_{joint} ×4
                                                   └─> cpg_joint_command (logged)
 """
@@ -21,8 +21,8 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (Adder, ConstantVectorSource,
-                                        Demultiplexer, LogVectorOutput,
+from pydrake.systems.primitives import (ConstantVectorSource,
+                                        LogVectorOutput,
                                         MatrixGain, Multiplexer,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
@@ -35,7 +35,7 @@ from cpg_drake.networks import LoadGaitNetwork
 from cpg_drake.robot import (JOINT_TYPES, AddQuadruped, QuadrupedIndices,
                              SetStandingState)
 from cpg_drake.reflexes import (BodyBalanceReflex, CollisionReflex,
-                                RpyBalanceReflex)
+                                ReflexSum, RpyBalanceReflex)
 from cpg_drake.sensors import BodyStateSensor, FallDetector, FootContactSensor
 from cpg_drake.state_analysis import ReflexConfig, StateAnalysisObserver
 from cpg_drake.terrain import AddTerrain
@@ -300,19 +300,15 @@ def AddReflexController(builder: DiagramBuilder, plant, indices:
         "collision": CollisionReflex(config.collision, cap),
         "body_balance": BodyBalanceReflex(config.body_balance, cap),
     }
-    total = builder.AddNamedSystem("reflex_sum",
-                                   Adder(len(reflexes), 4 * NUM_LEGS))
+    total = builder.AddNamedSystem("reflex_sum", ReflexSum(len(reflexes)))
     for n, (name, reflex) in enumerate(reflexes.items()):
         builder.AddNamedSystem(f"{name}_reflex", reflex)
         builder.Connect(observer.GetOutputPort("state_analysis"),
                         reflex.GetInputPort("state_analysis"))
         builder.Connect(reflex.GetOutputPort("reflex"),
                         total.get_input_port(n))
-    split = builder.AddNamedSystem("reflex_per_joint_type",
-                                   Demultiplexer(4 * NUM_LEGS, NUM_LEGS))
-    builder.Connect(total.get_output_port(), split.get_input_port())
     for k, unit in enumerate(units):
-        builder.Connect(split.get_output_port(k),
+        builder.Connect(total.get_joint_type_output_port(k),
                         unit.get_reflex_input_port())
     return ReflexController(observer=observer, reflexes=reflexes,
                             total=total)
@@ -494,8 +490,8 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         "active_reflexes": LogVectorOutput(
             reflex_controller.observer.GetOutputPort("active_reflexes"),
             builder, dt),
-        "reflex": LogVectorOutput(reflex_controller.total.get_output_port(),
-                                  builder, dt),
+        "reflex": LogVectorOutput(
+            reflex_controller.total.get_total_output_port(), builder, dt),
         **{f"reflex_{name}": LogVectorOutput(
             reflex.GetOutputPort("reflex"), builder, dt)
            for name, reflex in reflex_controller.reflexes.items()},

@@ -189,12 +189,12 @@ class FallDetector(LeafSystem):
     def Reason(self, pose, touch, t):
         """Why the robot counts as fallen (None if it has not)."""
         c = self._config
-        if not (np.all(np.isfinite(pose)) and np.isfinite(touch)):
+        x, y, z, roll, pitch = (float(v) for v in pose[:5])
+        if not (math.isfinite(x + y + z + roll + pitch + float(pose[5])) and
+                math.isfinite(touch)):
             return f"non-finite body state at t = {t:.3f} s"
-        ground = float(self._terrain.HeightAt(np.array([pose[0]]),
-                                              np.array([pose[1]]))[0])
-        height = pose[2] - ground
-        tilt = np.degrees(max(abs(pose[3]), abs(pose[4])))
+        height = z - self._terrain.HeightAtPoint(x, y)
+        tilt = math.degrees(max(abs(roll), abs(pitch)))
         if height < c.min_body_height_m:
             return (f"fell: body {height:.2f} m above the terrain at "
                     f"t = {t:.2f} s (limit {c.min_body_height_m} m)")

@@ -346,6 +346,8 @@ class StateAnalysisObserver(LeafSystem):
                  geometry: LegGeometry = DEFAULT_LEG_GEOMETRY):
         super().__init__()
         config.Validate()
+        # Compile (or load) the kinematics kernel now, not at the first tick.
+        LegKinematics(np.full((4, NUM_LEGS), 0.3), geometry)
         self._config = config
         self._duty = float(duty_factor)
         self._desired_yaw = float(desired_yaw)

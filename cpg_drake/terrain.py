@@ -194,6 +194,26 @@ class Terrain:
         return np.max(np.where(inside, bounds[:, 4], 0.0), axis=-1,
                       initial=0.0)
 
+    def HeightAtPoint(self, x: float, y: float) -> float:
+        """HeightAt for one point, in scalar math (the fall check's call,
+        100 times a second)."""
+        c = self.config
+        if c.kind == "slope":
+            return float(self.HeightAt(x, y))
+        top = 0.0
+        for x0, x1, y0, y1, z in self._BarList():
+            if x0 <= x <= x1 and y0 <= y <= y1 and z > top:
+                top = z
+        return top
+
+    def _BarList(self) -> list:
+        cached = getattr(self, "_bar_list", None)
+        if cached is None:
+            cached = [tuple(float(v) for v in row)
+                      for row in self._BarBounds()]
+            self._bar_list = cached
+        return cached
+
     def _BarBounds(self) -> np.ndarray:
         """(n, 5): x_min, x_max, y_min, y_max, top of every bar (cached; the
         fall monitor asks for heights 100 times a second)."""

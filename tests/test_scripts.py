@@ -42,9 +42,9 @@ def test_build_diagram_lists_systems_ports_and_writes_dot(tmp_path, capsys):
     out = capsys.readouterr().out
     for system in ("plant (MultibodyPlant)", "cpg_knee (CpgUnit)",
                    "state_analysis (StateAnalysisObserver)",
-                   "reflex_sum (Adder)"):
+                   "reflex_sum (ReflexSum)"):
         assert system in out
-    assert "in  reflex [4] <- reflex_per_joint_type.y2" in out
+    assert "in  reflex [4] <- reflex_sum.knee" in out
     assert "out neurons [8]" in out
     assert "VectorLogSink" not in out
     text = dot.read_text()

@@ -257,3 +257,14 @@ def test_sled_rests_on_incline():
     assert RollPitchYaw(X.rotation()).pitch_angle() == pytest.approx(
         -theta, abs=0.01)
     assert abs(p[0] - x) < 0.01
+
+
+@pytest.mark.parametrize("kind", TERRAIN_KINDS)
+def test_height_at_point_matches_height_at(kind):
+    terrain = _Layout(TerrainConfig(kind=kind, seed=3))
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-1.0, 30.0, 500), rng.uniform(-2.0, 2.0, 500)
+    expected = terrain.HeightAt(x, y)
+    assert (expected > 0).any() == (kind != "flat")
+    np.testing.assert_array_equal(
+        [terrain.HeightAtPoint(a, b) for a, b in zip(x, y)], expected)
