@@ -6,15 +6,19 @@ machine is shared and noisy, so the ratio is the figure that counts):
 
 1. **full**: the closed-loop diagram of ``cpg-drake run`` (plant, sensors,
    state analysis, reflexes, four CpgUnits, loggers, supervisor), with the
-   default Python ``CpgUnit`` and (**full_fast**) with ``FastCpgUnit``;
+   default ``CpgUnit`` LeafSystem and (**full_primitives**) with
+   ``PrimitivesCpgUnit``;
 2. **floor**: the same plant and terrain replaying the desired joint states
    that (1) logged, through a ``TrajectorySource``, with no Python systems;
-3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero
-   (**cpg_fast**: the four FastCpgUnits).
+3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero, their
+   desired states sampled at the plant's rate (**cpg_primitives**: the four
+   PrimitivesCpgUnits).
 
-Reported for each: wall time, real-time factor (simulated s per wall s)
-and wall time per simulated second; plus the overhead ratio
-wall(full) / wall(floor).
+The repeats are interleaved (each repeat times every diagram once, and its
+floor replays that repeat's commands). Reported for each: wall time,
+real-time factor (simulated s per wall s) and wall time per simulated
+second; plus the overhead ratio wall(full) / wall(floor), the median over
+the repeats of each repeat's own ratio.
 """
 
 import platform
@@ -59,15 +63,15 @@ def MakeReplayDiagram(scenario, t, joint_command):
     return diagram, plant
 
 
-def MakeCpgOnlyDiagram(params, implementation: str = "python",
+def MakeCpgOnlyDiagram(params, implementation: str = "leaf_system",
                        time_step: float = 1e-3):
     """The four CPG units alone, reflex inputs at zero, their desired
     states sampled every ``time_step`` by a ZeroOrderHold (as the discrete
     plant samples them)."""
     from cpg_drake.cpg_unit import CpgUnit
     from cpg_drake.robot import JOINT_TYPES
-    if implementation == "fast":
-        from cpg_drake.cpg_unit_fast import MakeFastCpgUnit as Make
+    if implementation == "primitives":
+        from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit as Make
     else:
         Make = CpgUnit
     builder = DiagramBuilder()
@@ -115,31 +119,31 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
     scenario.output.command_log_period_s = \
         scenario.plant_config.time_step or 1e-3
     scenario.output.plot = False
-    samples = {"full": [], "full_fast": [], "floor": [], "cpg": [],
-               "cpg_fast": []}
+    samples = {"full": [], "full_primitives": [], "floor": [], "cpg": [],
+               "cpg_primitives": []}
     params = MakeCpgParams(scenario.cpg.gait, scenario.speed_mps,
                            scenario.cpg.step_height_m, scenario.cpg.network,
                            scenario.cpg.regulation_gain,
                            scenario.cpg.reflex_gain_floor)
-    pair_ratios = {"full": [], "full_fast": []}
+    pair_ratios = {"full": [], "full_primitives": []}
     # Interleaved: each repeat times every diagram once, so a slow spell of
     # the shared machine hits all of them, and each repeat's floor replays
     # that repeat's own commands.
     for n in range(repeats):
         logs = None
-        for name, implementation in (("full", "python"),
-                                     ("full_fast", "fast")):
+        for name, implementation in (("full", "leaf_system"),
+                                     ("full_primitives", "primitives")):
             scenario.cpg.implementation = implementation
             result = RunScenario(scenario)
             reason = result.metrics["failure_reason"]
             if reason and not reason.startswith("criteria"):
                 raise RuntimeError(f"benchmark run failed: {reason}")
             samples[name].append(result.metrics["sim_wall_time_s"])
-            if implementation == "python":
+            if implementation == "leaf_system":
                 logs = result.logs
             if progress:
                 progress(name, n)
-        scenario.cpg.implementation = "python"
+        scenario.cpg.implementation = "leaf_system"
         diagram, plant = MakeReplayDiagram(scenario, logs["t_joint_command"],
                                            logs["joint_command"])
         built_q0 = logs["plant_state"][:plant.num_positions(), 0]
@@ -154,7 +158,8 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                                      samples["floor"][-1])
         if progress:
             progress("floor", n)
-        for name, implementation in (("cpg", "python"), ("cpg_fast", "fast")):
+        for name, implementation in (("cpg", "leaf_system"),
+                                     ("cpg_primitives", "primitives")):
             diagram = MakeCpgOnlyDiagram(params, implementation)
             units = [diagram.GetSubsystemByName(f"cpg_{j}") for j in
                      ("hip_roll", "hip_pitch", "knee", "ankle")]
@@ -185,9 +190,9 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
         # wall(full) / wall(floor) of the same repeat, median over repeats
         # (the medians' ratio is in the entries below).
         "overhead_ratio": statistics.median(pair_ratios["full"]),
-        "overhead_ratio_fast": statistics.median(pair_ratios["full_fast"]),
+        "overhead_ratio_primitives": statistics.median(pair_ratios["full_primitives"]),
         "overhead_ratio_samples": pair_ratios["full"],
-        "overhead_ratio_fast_samples": pair_ratios["full_fast"],
+        "overhead_ratio_primitives_samples": pair_ratios["full_primitives"],
         "overhead_ratio_of_medians": (results["full"]["median_wall_s"] /
                                       results["floor"]["median_wall_s"]),
         "targets": {"overhead_ratio_max": 1.25,

@@ -193,13 +193,14 @@ def _Bench(args) -> int:
                               flush=True))
     print(f"{args.scenario}, {args.duration} s simulated at "
           f"{result['time_step_s'] * 1e3:g} ms, median of {args.repeats}:")
-    for name in ("full", "full_fast", "floor", "cpg", "cpg_fast"):
+    for name in ("full", "full_primitives", "floor", "cpg",
+                 "cpg_primitives"):
         r = result[name]
-        print(f"  {name:9s} {r['realtime_factor']:6.2f}x real time "
+        print(f"  {name:15s} {r['realtime_factor']:6.2f}x real time "
               f"({r['wall_per_sim_s'] * 1e3:.0f} ms per simulated s)")
     print(f"  overhead ratio wall(full)/wall(floor) = "
           f"{result['overhead_ratio']:.2f} (CpgUnit), "
-          f"{result['overhead_ratio_fast']:.2f} (FastCpgUnit)")
+          f"{result['overhead_ratio_primitives']:.2f} (PrimitivesCpgUnit)")
     if args.out:
         WriteJsonAtomic(args.out, result)
         print(f"  wrote {args.out}")

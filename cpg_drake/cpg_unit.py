@@ -339,7 +339,7 @@ _NO_REFLEX = np.zeros(NUM_LEGS)
 class CpgRunTimeChanges:
     """The run-time change API of a CPG unit, for any unit that provides
     ``get_params(context)`` and ``_Blend(context, params, transition_s)``
-    (``CpgUnit`` and ``cpg_unit_fast.FastCpgUnit``)."""
+    (``CpgUnit`` and ``cpg_unit_primitives.PrimitivesCpgUnit``)."""
 
     def SetFourierCoefficients(self, context, a, b,
                                transition_s: float | None = None) -> None:

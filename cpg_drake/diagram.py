@@ -171,7 +171,8 @@ def MakeCpgParams(gait: str, speed: float, step_height: float,
 def AddCpgController(builder: DiagramBuilder, plant, indices:
                      QuadrupedIndices, params: list[CpgParams],
                      connect_zero_reflexes: bool = True,
-                     robot_config=None, implementation: str = "python"
+                     robot_config=None,
+                     implementation: str = "leaf_system"
                      ) -> list:
     """Adds one CpgUnit per joint type and wires their outputs into the
     plant's desired-state input port.
@@ -188,13 +189,13 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
     if len(params) != len(JOINT_TYPES):
         raise ValueError(f"AddCpgController needs one CpgParams per joint "
                          f"type {JOINT_TYPES}, got {len(params)}")
-    if implementation == "fast":
-        from cpg_drake.cpg_unit_fast import MakeFastCpgUnit as Make
-    elif implementation == "python":
+    if implementation == "primitives":
+        from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit as Make
+    elif implementation == "leaf_system":
         Make = CpgUnit
     else:
         raise ValueError(f"Unknown CPG implementation {implementation!r}; "
-                         f"use 'python' or 'fast'")
+                         f"use 'leaf_system' or 'primitives'")
     units = [builder.AddNamedSystem(f"cpg_{joint}", Make(p, joint))
              for joint, p in zip(JOINT_TYPES, params)]
     # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps

@@ -14,8 +14,6 @@ with targets sin φ_1i.
 from __future__ import annotations
 
 import dataclasses
-import json
-from pathlib import Path
 
 import numpy as np
 

@@ -22,6 +22,10 @@ from cpg_drake.supervisor import HeadingConfig, SpeedControlConfig
 from cpg_drake.terrain import TerrainConfig
 
 
+# The CpgUnit implementations a scenario may choose (``cpg.implementation``).
+CPG_IMPLEMENTATIONS = ("leaf_system", "primitives")
+
+
 @dataclasses.dataclass
 class CpgConfig:
     """The CPG units and the leg motions they run.
@@ -39,10 +43,11 @@ class CpgConfig:
         startup_s: The speed ramps from 0 to ``speed_mps`` over this time.
         interpolate_library: Bilinear interpolation between k-library
             entries (False: the nearest entry, as in the paper).
-        implementation: "python" (default): each unit is a ``CpgUnit``
-            LeafSystem; "fast": ``cpg_unit_fast.FastCpgUnit``, the same
-            equations as a Diagram of Drake C++ primitives (no Python per
-            step; see that module for its limits).
+        implementation: "leaf_system" (default): each unit is a
+            ``CpgUnit`` LeafSystem (its arithmetic compiled with numba);
+            "primitives": ``cpg_unit_primitives.PrimitivesCpgUnit``, the
+            same equations as a Diagram of Drake C++ primitives (no Python
+            per step, but no faster in the closed loop; see ``bench``).
     """
 
     gait: str = "trot"
@@ -53,7 +58,7 @@ class CpgConfig:
     transition_s: float = 1.0
     startup_s: float = 1.5
     interpolate_library: bool = True
-    implementation: str = "python"
+    implementation: str = "leaf_system"
 
 
 @dataclasses.dataclass
@@ -303,8 +308,9 @@ def ValidateScenario(s: Scenario) -> None:
            s.cpg.gait)
     _Check(s.cpg.network in ("trained", "constructed"), "cpg.network",
            "'trained' or 'constructed'", s.cpg.network)
-    _Check(s.cpg.implementation in ("python", "fast"), "cpg.implementation",
-           "'python' or 'fast'", s.cpg.implementation)
+    _Check(s.cpg.implementation in CPG_IMPLEMENTATIONS, "cpg.implementation",
+           " or ".join(repr(k) for k in CPG_IMPLEMENTATIONS),
+           s.cpg.implementation)
     for name in ("regulation_gain", "transition_s", "startup_s"):
         value = getattr(s.cpg, name)
         _Check(_Finite(value) and value >= 0, f"cpg.{name}", "must be >= 0",

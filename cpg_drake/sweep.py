@@ -1581,7 +1581,7 @@ def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
         f"* completed (status ok): {status_counts[STATUS_OK]}; failed "
         f"(exception): {status_counts[STATUS_FAILED]}; crashed (worker "
         f"died or timed out): {status_counts[STATUS_CRASHED]}",
-        f"* **success rate: " + (f"{100 * rate:.1f}% ({total.successes}/"
+        "* **success rate: " + (f"{100 * rate:.1f}% ({total.successes}/"
                                  f"{total.ok} completed runs)**"
                                  if rate is not None else "n/a**"),
     ]
@@ -1596,7 +1596,7 @@ def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
         x_labels, y_labels, cells = _Grid(results, x, y, bounds)
         lines += [f"## `{y}` (rows) × `{x}` (columns)" if y else
                   f"## `{x}`", ""]
-        lines += [f"![success rate](heatmap.png)", ""]
+        lines += ["![success rate](heatmap.png)", ""]
         corner = f"{y} \\ {x}" if y else x
         lines.append("| " + " | ".join([_MdCell(corner)] + [
             _MdCell(label) for label in x_labels]) + " |")

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Microbenchmark: µs per simulated 1 ms step for the four CPG units of the
-walking diagram, Python ``CpgUnit`` against ``FastCpgUnit``.
+walking diagram, the ``CpgUnit`` LeafSystem (its arithmetic compiled with
+numba) against ``PrimitivesCpgUnit`` (a Diagram of Drake C++ primitives).
 
 The diagram is the four units (k-library trot coefficients, shipped trot
-network) with zero reflex inputs, their 32 commands pulled every step as the
-plant does: Multiplexer → MatrixGain → ZeroOrderHold(1 ms). The simulator
+network) with zero reflex inputs, their desired states (32 numbers) pulled
+every step as the plant does: Multiplexer → MatrixGain →
+ZeroOrderHold(1 ms). The simulator
 uses explicit Euler at 1 ms. A baseline diagram (constant sources instead of
 units, same consumer) is timed too, so "per unit" = (units - baseline) / 4.
 ``--steer`` also calls ``SetFourierCoefficients`` on every unit every 0.1 s
@@ -29,7 +31,7 @@ from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
                                         Multiplexer, ZeroOrderHold)
 
 from cpg_drake.cpg_unit import CpgUnit
-from cpg_drake.cpg_unit_fast import MakeFastCpgUnit
+from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit
 from cpg_drake.diagram import MakeCpgParams
 
 STEP = 1e-3
@@ -42,14 +44,12 @@ def Build(factory, params):
     ports, units = [], []
     for k, p in enumerate(params):
         if factory is None:
-            for _ in range(2):
-                ports.append(builder.AddSystem(
-                    ConstantVectorSource(np.zeros(4))).get_output_port())
+            ports.append(builder.AddSystem(
+                ConstantVectorSource(np.zeros(8))).get_output_port())
             continue
         unit = builder.AddSystem(factory(p, f"cpg_{k}"))
         builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
-        ports += [unit.get_position_output_port(),
-                  unit.get_velocity_output_port()]
+        ports.append(unit.get_desired_state_output_port())
         units.append(unit)
     mux = builder.AddSystem(Multiplexer([p.size() for p in ports]))
     for k, port in enumerate(ports):
@@ -96,8 +96,8 @@ def main():
     args = parser.parse_args()
     params = MakeCpgParams("trot", 0.5, 0.08)
     rows = {}
-    for name, factory in (("baseline", None), ("python CpgUnit", CpgUnit),
-                          ("FastCpgUnit", MakeFastCpgUnit)):
+    for name, factory in (("baseline", None), ("CpgUnit", CpgUnit),
+                          ("PrimitivesCpgUnit", MakePrimitivesCpgUnit)):
         samples = [TimeOnce(factory, params, args.duration, args.steer)
                    for _ in range(args.repeats)]
         rows[name] = statistics.median(samples)
@@ -108,9 +108,10 @@ def main():
     for name, us in rows.items():
         extra = "" if name == "baseline" else \
             f"   per unit {(us - base) / 4:6.2f} µs/step"
-        print(f"  {name:15s} {us:7.2f} µs/step{extra}")
-    py, fast = rows["python CpgUnit"] - base, rows["FastCpgUnit"] - base
-    print(f"  speed-up of the units: {py / fast:.1f}x")
+        print(f"  {name:17s} {us:7.2f} µs/step{extra}")
+    leaf = rows["CpgUnit"] - base
+    primitives = rows["PrimitivesCpgUnit"] - base
+    print(f"  PrimitivesCpgUnit / CpgUnit cost: {primitives / leaf:.2f}")
 
 
 if __name__ == "__main__":

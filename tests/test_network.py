@@ -4,7 +4,7 @@ import pytest
 from cpg_drake.gaits import GAITS, GetGait
 from cpg_drake.network import (AppendixBPreset, ConstructNetwork,
                                RecurrentNetwork, TargetTrajectory)
-from cpg_drake.networks import LoadGaitNetwork, NetworkPath
+from cpg_drake.networks import LoadGaitNetwork
 from cpg_drake.stability import (FloquetMultipliers, MeasureLimitCycle,
                                  RegulatedFloquetMultipliers)
 

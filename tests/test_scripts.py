@@ -24,7 +24,7 @@ def _Load(name):
 
 
 @pytest.mark.parametrize("name", ["build_diagram", "run_scenario",
-                                  "train_gait"])
+                                  "train_gait", "profile_controller"])
 def test_script_has_usage_docstring_and_help(name, capsys):
     module = _Load(name)
     assert module.__doc__ and f"scripts/{name}.py" in module.__doc__
@@ -125,3 +125,16 @@ def test_train_gait_quick_prints_cycle_and_floquet(tmp_path, capsys):
     assert saved["gait"] == "pronk" and len(saved["W"]) == 8
     assert saved["training"]["iterations"] == 60
     assert len(saved["floquet_multipliers_abs"]) == 8
+
+
+def test_profile_controller_times_every_python_callback(capsys):
+    module = _Load("profile_controller")
+    assert module.main(["--scenario", "flat_trot", "--duration", "0.1"]) == 0
+    out = capsys.readouterr().out
+    for key in ("CpgUnit._CalcDesiredState", "CpgUnit.DoCalcTimeDerivatives",
+                "StateAnalysisObserver._Update", "FallDetector._Check"):
+        assert key in out
+    # The wrappers are removed afterwards.
+    from cpg_drake.cpg_unit import CpgUnit
+    assert CpgUnit.DoCalcTimeDerivatives.__code__.co_name == \
+        "DoCalcTimeDerivatives"

@@ -44,7 +44,6 @@ def test_vectorised_recursion_is_the_papers_p_q_r():
     # Recover the sensitivities from the vectorised code by differentiating
     # a loss that picks out x_k at the last step.
     for k in range(8):
-        targets = np.zeros((1, steps, 8))
         theta_grad = _SensitivityOfLastState(theta, x0[:1], steps, dt, k)
         np.testing.assert_allclose(theta_grad[:64].reshape(8, 8), p[k],
                                    atol=1e-12)

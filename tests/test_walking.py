@@ -48,6 +48,23 @@ def test_short_flat_trot_makes_progress_without_falling(tmp_path):
                                                                rel=0.1)
 
 
+def test_primitives_implementation_walks_the_same_closed_loop():
+    """The closed loop (plant, reflexes) with PrimitivesCpgUnit gives the
+    default CpgUnit's commands to rounding, at a speed where no |a_1|
+    crosses the reflex-gain floor during the start-up ramp (at 1 m/s the
+    hip-pitch and ankle ones do, and the two differ: see
+    cpg_unit_primitives)."""
+    logs = {}
+    for implementation in ("leaf_system", "primitives"):
+        s = _Short("flat_trot_slow", 0.4)
+        s.cpg.implementation = implementation
+        result = RunScenario(s)
+        assert result.metrics["failure_reason"] is None
+        logs[implementation] = result.logs["joint_command"]
+    np.testing.assert_allclose(logs["primitives"], logs["leaf_system"],
+                               rtol=0.0, atol=1e-10)
+
+
 @pytest.mark.parametrize("name", ScenarioNames())
 def test_every_named_scenario_smoke(name):
     s = LoadScenario(None, name)

@@ -1,4 +1,4 @@
-"""FastCpgUnit against the Python CpgUnit: ports, equivalence at random
+"""PrimitivesCpgUnit against the Python CpgUnit: ports, equivalence at random
 states/inputs/parameters, run-time changes, short simulations, continuity."""
 
 import dataclasses
@@ -12,7 +12,7 @@ from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput,
                                         Sine)
 
 from cpg_drake.cpg_unit import CpgParams, CpgUnit
-from cpg_drake.cpg_unit_fast import FastCpgUnit, MakeFastCpgUnit
+from cpg_drake.cpg_unit_primitives import PrimitivesCpgUnit, MakePrimitivesCpgUnit
 from cpg_drake.gaits import GetGait
 from cpg_drake.network import AppendixBPreset, ConstructNetwork
 from cpg_drake.networks import LoadGaitNetwork
@@ -56,8 +56,8 @@ def _Compare(ref, fast, cr, cf, z, r, t):
 
 def test_ports_and_default_context():
     params = _KneeParams()
-    unit = MakeFastCpgUnit(params, "knee")
-    assert isinstance(unit, FastCpgUnit)
+    unit = MakePrimitivesCpgUnit(params, "knee")
+    assert isinstance(unit, PrimitivesCpgUnit)
     assert unit.get_name() == "knee"
     assert unit.num_input_ports() == 1
     assert unit.get_reflex_input_port().get_name() == "reflex"
@@ -94,7 +94,7 @@ def test_matches_cpg_unit_at_random_states_inputs_and_params():
     worst = 0.0
     for trial in range(12):
         params = _RandomParams(rng, num_harmonics=6 if trial % 3 else 3)
-        ref, fast = CpgUnit(params), MakeFastCpgUnit(params)
+        ref, fast = CpgUnit(params), MakePrimitivesCpgUnit(params)
         cr, cf = ref.CreateDefaultContext(), fast.CreateDefaultContext()
         for _ in range(3):
             z = np.concatenate([rng.normal(size=8),
@@ -130,7 +130,7 @@ def test_matches_cpg_unit_through_run_time_changes(floor):
     # reflex gain 1/κ is blended linearly (the one approximation): exact
     # without reflex, small with it.
     params = _KneeParams(reflex_gain_floor=floor)
-    ref, fast = CpgUnit(params), MakeFastCpgUnit(params)
+    ref, fast = CpgUnit(params), MakePrimitivesCpgUnit(params)
     cr, cf = ref.CreateDefaultContext(), fast.CreateDefaultContext()
     _Changes(ref, cr)
     _Changes(fast, cf)
@@ -188,7 +188,7 @@ def test_short_simulation_matches_cpg_unit_and_stays_continuous():
     params = _KneeParams()
     for reflex, tol_p, tol_v in ((True, 1e-3, 2e-2), (False, 1e-9, 1e-8)):
         t, pr, vr = _Simulate(CpgUnit(params), reflex=reflex)
-        _, pf, vf = _Simulate(MakeFastCpgUnit(params), reflex=reflex)
+        _, pf, vf = _Simulate(MakePrimitivesCpgUnit(params), reflex=reflex)
         assert np.max(np.abs(pf - pr)) < tol_p
         assert np.max(np.abs(vf - vr)) < tol_v
     # Continuity: every 1 ms step of θ is accounted for by the commanded
@@ -202,7 +202,7 @@ def test_short_simulation_matches_cpg_unit_and_stays_continuous():
 
 def test_api_matches_cpg_unit():
     params = _KneeParams()
-    ref, fast = CpgUnit(params), MakeFastCpgUnit(params)
+    ref, fast = CpgUnit(params), MakePrimitivesCpgUnit(params)
     cr, cf = ref.CreateDefaultContext(), fast.CreateDefaultContext()
     for u, c in ((ref, cr), (fast, cf)):
         c.SetTime(0.7)
@@ -235,7 +235,7 @@ def test_context_made_by_a_parent_diagram():
     # NaN clock parameters): the outputs are NaN until the unit writes them.
     params = _KneeParams()
     builder = DiagramBuilder()
-    unit = builder.AddSystem(MakeFastCpgUnit(params))
+    unit = builder.AddSystem(MakePrimitivesCpgUnit(params))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
     builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
     diagram = builder.Build()

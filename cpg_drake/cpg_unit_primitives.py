@@ -1,9 +1,14 @@
-"""A fast CPG unit: the same unit as ``cpg_drake.cpg_unit.CpgUnit``, with
-every per-step computation in Drake's C++ systems.
+"""The CPG unit as Drake C++ primitives: the same unit as
+``cpg_drake.cpg_unit.CpgUnit``, with every per-step computation in Drake's
+C++ systems (``cpg.implementation: primitives``). Since ``CpgUnit``'s
+arithmetic is compiled (``cpg_kernel``), this form is no faster in the
+closed loop (``cpg-drake bench``); it stays as a cross-check of the
+equations and as an example of building a system from primitives.
 
-``MakeFastCpgUnit(params, name)`` returns a ``FastCpgUnit``: a small Diagram
-of C++ primitives with the ports of ``CpgUnit`` (input ``reflex`` (4);
-outputs ``position`` (4), ``velocity`` (4), ``neurons`` (8), ``phase`` (4))
+``MakePrimitivesCpgUnit(params, name)`` returns a ``PrimitivesCpgUnit``: a
+small Diagram of C++ primitives with the ports of ``CpgUnit`` (input
+``reflex`` (4); outputs ``position`` (4), ``velocity`` (4), ``neurons`` (8),
+``phase`` (4), ``desired_state`` (8))
 and its run-time API (``SetFourierCoefficients``, ``SetGait``, ``SetPeriod``,
 ``SetParams``, ``SetInitialState``, ``get_params``, ``ReflexTimeConstant``,
 ``OscillatorPhases``, the port getters). Its continuous state is
@@ -63,7 +68,7 @@ Equivalence with ``CpgUnit`` and its limits
 -------------------------------------------
 Outside blends, and through coefficient, period, network and gait blends
 (including the heading controller's mid-blend retargets), outputs and
-derivatives agree with ``CpgUnit`` to ~1e-14 (tests/test_cpg_unit_fast.py).
+derivatives agree with ``CpgUnit`` to ~1e-14 (tests/test_cpg_unit_primitives.py).
 The approximations, each continuous (the commands stay C¹ where CpgUnit's
 are):
 
@@ -71,8 +76,12 @@ are):
   the start slope exact, instead of the reciprocal of the blended κ: this
   only matters while a coefficient blend changes |a_1| above
   ``reflex_gain_floor`` (relative error ≤ (Δκ/κ)²/4) and the reflex is
-  nonzero. With the k-library coefficients every |a_1| is under the default
-  floor, so κ is fixed and the unit is exact. Knee of App. B (floor 0.05),
+  nonzero. With the trot k-library up to about 0.65 m/s every |a_1| is under
+  the default floor, so κ is fixed and the unit is exact (the closed loop
+  at 0.5 m/s gives CpgUnit's commands to 3e-15); at 1 m/s the hip-pitch and
+  ankle |a_1| (0.25-0.30) are above it, and the start-up ramp from 0.03
+  crosses it (next item): on ``rock_bars`` the commands differ by 1e-2 rad
+  after 0.4 s. Knee of App. B (floor 0.05),
   a_1 × 1.3 then a trot → walk change and 8 retargets, reflex 0.3 sin 7t:
   max |Δθ| = 9e-5 rad, |Δθ̇| = 5e-3 rad/s over 3 s; 2e-15 with r = 0.
 * κ is affine between its end values along a blend (CpgUnit clamps the
@@ -88,7 +97,7 @@ Other differences: a context that Drake creates by itself (a parent
 diagram's ``CreateDefaultContext``) holds the primitives' defaults (zero MLP
 weights, NaN clock parameters), so its outputs are NaN until
 ``SetInitialState``, ``InitializeContext`` or a run-time change is called on
-it (``FastCpgUnit.CreateDefaultContext`` is initialized; the walking diagram
+it (``PrimitivesCpgUnit.CreateDefaultContext`` is initialized; the walking diagram
 calls ``SetInitialState``); the reflex input must be connected or fixed
 (CpgUnit reads an unconnected one as zero); a non-finite reflex propagates
 instead of raising; a run-time change costs ~0.5 ms of Python (CpgUnit's
@@ -98,7 +107,7 @@ Measured cost (``python scripts/bench_cpg_unit.py``: 4 units, k-library trot,
 explicit Euler at 1 ms, the 32 commands pulled every step by a discrete
 system, medians of 5 × 2 s, on this shared 2-core machine, which other
 jobs were loading; the brief's profile had CpgUnit at 25-30 µs): Python
-CpgUnit 49.9 µs per unit per step, FastCpgUnit 11.3 µs (4.4x); another run
+CpgUnit 49.9 µs per unit per step, PrimitivesCpgUnit 11.3 µs (4.4x); another run
 54.7 and 15.8 µs (3.5x). With ``--steer`` (SetFourierCoefficients every
 0.1 s, 0.2 s transitions, as the heading controller) 70.2 and 22.1 µs: the
 ~0.5 ms Python of each change, amortized, is then a third of the fast
@@ -125,7 +134,7 @@ from pydrake.systems.primitives import (ConstantVectorSource, Integrator,
 from cpg_drake.cpg_unit import (CpgParams, CpgRunTimeChanges, NeuronGains,
                                 NeuronSigns, SameValues,
                                 _Blend, _PackNetwork, _UnpackNetwork)
-from cpg_drake.gaits import NUM_LEGS, Gait
+from cpg_drake.gaits import NUM_LEGS
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
 
 # Rows of ``combine``'s output.
@@ -442,12 +451,12 @@ def _MakeSelector(inputs, outputs, zero_port):
     return Selector(p)
 
 
-class FastCpgUnit(CpgRunTimeChanges, Diagram):
+class PrimitivesCpgUnit(CpgRunTimeChanges, Diagram):
     """``CpgUnit`` with its per-step work in C++ (see the module docstring).
 
     .. pydrake_system::
 
-        name: FastCpgUnit
+        name: PrimitivesCpgUnit
         input_ports:
         - reflex
         output_ports:
@@ -765,6 +774,6 @@ class FastCpgUnit(CpgRunTimeChanges, Diagram):
         return float(1.0 / (np.mean(rates) * (1.0 + book.regulation_gain)))
 
 
-def MakeFastCpgUnit(params: CpgParams, name: str = "cpg_unit") -> FastCpgUnit:
-    """The fast equivalent of ``CpgUnit(params, name)``."""
-    return FastCpgUnit(params, name)
+def MakePrimitivesCpgUnit(params: CpgParams, name: str = "cpg_unit") -> PrimitivesCpgUnit:
+    """The primitives equivalent of ``CpgUnit(params, name)``."""
+    return PrimitivesCpgUnit(params, name)

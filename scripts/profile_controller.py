@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""Where a closed-loop run spends its wall time, per Python callback.
+
+Wraps every Drake callback of the diagram's Python systems (output ``_Calc*``
+methods, ``DoCalcTimeDerivatives``, the observer's update, the fall check)
+and the supervisor's tick with a timer, runs a scenario, and prints each
+callback's calls, wall ms per simulated second and µs per call, inclusive of
+what it pulls through its input ports (every call of the run, the set-up
+included). The rest of the simulated wall time is the plant and Drake's
+framework (C++).
+
+Timers cost about 0.3 µs per call, and a callback's time includes the cache
+misses it suffers after the plant's step, which is what it costs in the
+loop (two to three times its cost when timed alone).
+
+    python scripts/profile_controller.py [--scenario rock_bars] [--duration 3]
+"""
+
+import argparse
+import collections
+import functools
+import inspect
+import time
+
+from cpg_drake import (cpg_unit, reflexes, sensors, state_analysis,
+                       supervisor)
+
+_CLASSES = (cpg_unit.CpgUnit, state_analysis.StateAnalysisObserver,
+            reflexes._ReflexModule, reflexes.ReflexSum,
+            sensors.BodyStateSensor, sensors.FootContactSensor,
+            sensors.FallDetector, supervisor.WalkingSupervisor)
+
+
+def Instrument(totals, calls):
+    """Wraps the callbacks of _CLASSES; returns a function that undoes it."""
+    undo = []
+    for cls in _CLASSES:
+        for name, method in list(vars(cls).items()):
+            if not inspect.isfunction(method) or not (
+                    name.startswith("_Calc") or name in (
+                        "DoCalcTimeDerivatives", "_Update", "_Check",
+                        "Update")):
+                continue
+            key = f"{cls.__name__}.{name}"
+
+            def Timed(*args, _f=method, _key=key, **kwargs):
+                start = time.perf_counter()
+                try:
+                    return _f(*args, **kwargs)
+                finally:
+                    totals[_key] += time.perf_counter() - start
+                    calls[_key] += 1
+            setattr(cls, name, functools.wraps(method)(Timed))
+            undo.append((cls, name, method))
+
+    def Undo():
+        for cls, name, method in undo:
+            setattr(cls, name, method)
+    return Undo
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="rock_bars")
+    parser.add_argument("--duration", type=float, default=3.0)
+    args = parser.parse_args(argv)
+    from cpg_drake.run import RunScenario
+    from cpg_drake.scenarios import LoadScenario
+    scenario = LoadScenario(None, args.scenario)
+    scenario.duration_s = args.duration
+    scenario.output.plot = False
+    totals, calls = collections.Counter(), collections.Counter()
+    undo = Instrument(totals, calls)
+    try:
+        metrics = RunScenario(scenario).metrics
+    finally:
+        undo()
+    sim = metrics["sim_time_s"]
+    wall = metrics["sim_wall_time_s"]
+    print(f"{args.scenario}: {sim:g} s simulated in {wall:.2f} s wall "
+          f"({1e3 * wall / sim:.0f} ms per simulated s)")
+    print(f"  {'callback (inclusive)':44s} {'calls':>7s} {'ms/sim-s':>9s} "
+          f"{'µs/call':>8s}")
+    for key, total in totals.most_common():
+        print(f"  {key:44s} {calls[key]:7d} {1e3 * total / sim:9.1f} "
+              f"{1e6 * total / calls[key]:8.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
