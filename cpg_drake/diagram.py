@@ -8,7 +8,7 @@ analysis and the three reflexes, Figs. 4-5) and loggers.
       ├─ generalized_acceleration ─> body_acceleration ─┤
       │                                     state_analysis (rate_hz)
       │                         rpy_balance, collision, body_balance reflexes
-      │                                    reflex_sum (per joint type)
+      │                          reflex_sum ─> Demultiplexer (per joint type)
       └── desired_state <── MatrixGain <── Multiplexer <── cpg_{joint} ×4
                                                   └─> cpg_joint_command (logged)
 """
@@ -22,7 +22,7 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource,
-                                        LogVectorOutput,
+                                        Demultiplexer, LogVectorOutput,
                                         MatrixGain, Multiplexer,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
@@ -308,8 +308,11 @@ def AddReflexController(builder: DiagramBuilder, plant, indices:
                         reflex.GetInputPort("state_analysis"))
         builder.Connect(reflex.GetOutputPort("reflex"),
                         total.get_input_port(n))
+    split = builder.AddNamedSystem("reflex_per_joint_type",
+                                   Demultiplexer(4 * NUM_LEGS, NUM_LEGS))
+    builder.Connect(total.get_total_output_port(), split.get_input_port())
     for k, unit in enumerate(units):
-        builder.Connect(total.get_joint_type_output_port(k),
+        builder.Connect(split.get_output_port(k),
                         unit.get_reflex_input_port())
     return ReflexController(observer=observer, reflexes=reflexes,
                             total=total)

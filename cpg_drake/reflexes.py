@@ -184,13 +184,13 @@ class BodyBalanceReflex(_ReflexModule):
 
 
 class ReflexSum(LeafSystem):
-    """The reflex modules' outputs summed and split per joint type: what
-    each CpgUnit's ``reflex`` input receives.
+    """The reflex modules' outputs summed: what the CpgUnits' ``reflex``
+    inputs receive, split per joint type by a Demultiplexer.
 
     The sum changes only when the modules' outputs do (at the observer's
-    rate), so each output is declared to depend on the inputs alone and is
-    cached across the simulator's 1 kHz steps (a C++ Adder and
-    Demultiplexer depend on time and recompute at every step).
+    rate), so the output is declared to depend on the inputs alone and is
+    cached across the simulator's 1 kHz steps (a C++ Adder depends on time
+    and recomputes at every step, pulling its inputs).
 
     .. pydrake_system::
 
@@ -201,43 +201,23 @@ class ReflexSum(LeafSystem):
         - reflex_{n-1}
         output_ports:
         - total
-        - hip_roll
-        - hip_pitch
-        - knee
-        - ankle
 
     Ports:
         reflex_k (16): module k's joint rates, [joint type, leg] layout.
-        total (16): their sum.
-        <joint type> (4): the total's entries of that joint type, per leg.
+        total (16): their sum, in the same layout.
     """
 
-    def __init__(self, num_inputs: int, joint_types=None):
+    def __init__(self, num_inputs: int):
         super().__init__()
-        from cpg_drake.robot import JOINT_TYPES
-        joint_types = JOINT_TYPES if joint_types is None else joint_types
         self._inputs = [
             self.DeclareVectorInputPort(f"reflex_{k}", 4 * NUM_LEGS)
             for k in range(num_inputs)]
-        inputs = {port.ticket() for port in self._inputs}
         self._total_port = self.DeclareVectorOutputPort(
             "total", 4 * NUM_LEGS, self._CalcTotal,
-            prerequisites_of_calc=inputs)
-        self._joint_ports = [
-            self.DeclareVectorOutputPort(
-                joint, NUM_LEGS,
-                lambda context, output, k=k: output.SetFromVector(
-                    self._total_port.Eval(context)[
-                        k * NUM_LEGS:(k + 1) * NUM_LEGS]),
-                prerequisites_of_calc=inputs)
-            for k, joint in enumerate(joint_types)]
+            prerequisites_of_calc={port.ticket() for port in self._inputs})
 
     def get_total_output_port(self):
         return self._total_port
-
-    def get_joint_type_output_port(self, k: int):
-        """The reflex input of the CpgUnit of joint type k."""
-        return self._joint_ports[k]
 
     def _CalcTotal(self, context, output):
         total = self._inputs[0].Eval(context).copy()

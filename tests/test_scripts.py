@@ -24,7 +24,8 @@ def _Load(name):
 
 
 @pytest.mark.parametrize("name", ["build_diagram", "run_scenario",
-                                  "train_gait", "profile_controller"])
+                                  "train_gait", "profile_controller",
+                                  "bench_in_plant"])
 def test_script_has_usage_docstring_and_help(name, capsys):
     module = _Load(name)
     assert module.__doc__ and f"scripts/{name}.py" in module.__doc__
@@ -44,7 +45,7 @@ def test_build_diagram_lists_systems_ports_and_writes_dot(tmp_path, capsys):
                    "state_analysis (StateAnalysisObserver)",
                    "reflex_sum (ReflexSum)"):
         assert system in out
-    assert "in  reflex [4] <- reflex_sum.knee" in out
+    assert "in  reflex [4] <- reflex_per_joint_type.y2" in out
     assert "out neurons [8]" in out
     assert "VectorLogSink" not in out
     text = dot.read_text()
@@ -138,3 +139,16 @@ def test_profile_controller_times_every_python_callback(capsys):
     from cpg_drake.cpg_unit import CpgUnit
     assert CpgUnit.DoCalcTimeDerivatives.__code__.co_name == \
         "DoCalcTimeDerivatives"
+
+
+def test_bench_in_plant_prints_every_unit_kind(capsys):
+    module = _Load("bench_in_plant")
+    assert module.main(["--duration", "0.05", "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "floor (plant replaying)" in out
+    for kind in ("trivial", "cpg_unit", "primitives"):
+        line = next(row for row in out.splitlines()
+                    if row.strip().startswith(kind))
+        in_loop, alone, ratio = (float(v) for v in line.split()[1:])
+        assert alone > 0 and ratio == pytest.approx(in_loop / alone,
+                                                    rel=0.01, abs=0.01)
