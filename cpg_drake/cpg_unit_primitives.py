@@ -103,15 +103,16 @@ calls ``SetInitialState``); the reflex input must be connected or fixed
 instead of raising; a run-time change costs ~0.5 ms of Python (CpgUnit's
 ~0.15 ms).
 
-Measured cost (``python scripts/bench_cpg_unit.py``: 4 units, k-library trot,
-explicit Euler at 1 ms, the 32 commands pulled every step by a discrete
-system, medians of 5 × 2 s, on this shared 2-core machine, which other
-jobs were loading; the brief's profile had CpgUnit at 25-30 µs): Python
-CpgUnit 49.9 µs per unit per step, PrimitivesCpgUnit 11.3 µs (4.4x); another run
-54.7 and 15.8 µs (3.5x). With ``--steer`` (SetFourierCoefficients every
-0.1 s, 0.2 s transitions, as the heading controller) 70.2 and 22.1 µs: the
-~0.5 ms Python of each change, amortized, is then a third of the fast
-unit's cost. The ratio is the robust figure.
+Measured cost (``python scripts/bench_cpg_unit.py --repeats 5``: 4 units,
+k-library trot, explicit Euler at 1 ms, the desired states pulled every
+step by a discrete system, medians of 5 × 2 s): ``CpgUnit`` 13.0 µs per
+unit per step, PrimitivesCpgUnit 11.7 µs (before CpgUnit's arithmetic was
+compiled: 49.9 and 11.3 µs). With ``--steer`` (SetFourierCoefficients every
+0.1 s, 0.2 s transitions, as the heading controller) 15.7 and 17.6 µs. Next
+to the plant the primitives cost more than CpgUnit (``python
+scripts/bench_in_plant.py``: 206 against 138 µs per step for four units),
+and in the closed loop the full diagram runs at 733 against 642 ms per
+simulated second (``cpg-drake bench``).
 """
 
 from __future__ import annotations

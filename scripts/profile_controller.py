@@ -4,10 +4,10 @@
 Wraps every Drake callback of the diagram's Python systems (output ``_Calc*``
 methods, ``DoCalcTimeDerivatives``, the observer's update, the fall check)
 and the supervisor's tick with a timer, runs a scenario, and prints each
-callback's calls, wall ms per simulated second and µs per call, inclusive of
-what it pulls through its input ports (every call of the run, the set-up
-included). The rest of the simulated wall time is the plant and Drake's
-framework (C++).
+callback's calls, wall ms per simulated second, its own (excluding the
+timed callbacks it pulls through its input ports) and inclusive, and µs
+per call (every call of the run, the set-up included). The rest of the
+simulated wall time is the plant and Drake's framework (C++).
 
 Timers cost about 0.3 µs per call, and a callback's time includes the cache
 misses it suffers after the plant's step, which is what it costs in the
@@ -31,9 +31,12 @@ _CLASSES = (cpg_unit.CpgUnit, state_analysis.StateAnalysisObserver,
             sensors.FallDetector, supervisor.WalkingSupervisor)
 
 
-def Instrument(totals, calls):
-    """Wraps the callbacks of _CLASSES; returns a function that undoes it."""
+def Instrument(totals, own, calls):
+    """Wraps the callbacks of _CLASSES (inclusive and own times: a callback
+    that another one pulls counts in its caller's inclusive time only);
+    returns a function that undoes it."""
     undo = []
+    children = []   # per active callback, the time spent in timed callees
     for cls in _CLASSES:
         for name, method in list(vars(cls).items()):
             if not inspect.isfunction(method) or not (
@@ -44,11 +47,17 @@ def Instrument(totals, calls):
             key = f"{cls.__name__}.{name}"
 
             def Timed(*args, _f=method, _key=key, **kwargs):
+                children.append(0.0)
                 start = time.perf_counter()
                 try:
                     return _f(*args, **kwargs)
                 finally:
-                    totals[_key] += time.perf_counter() - start
+                    elapsed = time.perf_counter() - start
+                    inner = children.pop()
+                    if children:
+                        children[-1] += elapsed
+                    totals[_key] += elapsed
+                    own[_key] += elapsed - inner
                     calls[_key] += 1
             setattr(cls, name, functools.wraps(method)(Timed))
             undo.append((cls, name, method))
@@ -69,8 +78,9 @@ def main(argv=None):
     scenario = LoadScenario(None, args.scenario)
     scenario.duration_s = args.duration
     scenario.output.plot = False
-    totals, calls = collections.Counter(), collections.Counter()
-    undo = Instrument(totals, calls)
+    totals, own = collections.Counter(), collections.Counter()
+    calls = collections.Counter()
+    undo = Instrument(totals, own, calls)
     try:
         metrics = RunScenario(scenario).metrics
     finally:
@@ -79,11 +89,16 @@ def main(argv=None):
     wall = metrics["sim_wall_time_s"]
     print(f"{args.scenario}: {sim:g} s simulated in {wall:.2f} s wall "
           f"({1e3 * wall / sim:.0f} ms per simulated s)")
-    print(f"  {'callback (inclusive)':44s} {'calls':>7s} {'ms/sim-s':>9s} "
-          f"{'µs/call':>8s}")
-    for key, total in totals.most_common():
-        print(f"  {key:44s} {calls[key]:7d} {1e3 * total / sim:9.1f} "
-              f"{1e6 * total / calls[key]:8.1f}")
+    print(f"  {'callback':40s} {'calls':>7s} {'own ms/sim-s':>13s} "
+          f"{'incl.':>7s} {'own µs/call':>12s}")
+    for key, mine in own.most_common():
+        print(f"  {key:40s} {calls[key]:7d} {1e3 * mine / sim:13.1f} "
+              f"{1e3 * totals[key] / sim:7.1f} "
+              f"{1e6 * mine / calls[key]:12.1f}")
+    python = sum(own.values())
+    print(f"  {'all timed Python callbacks':40s} {'':7s} "
+          f"{1e3 * python / sim:13.1f}   ({100 * python / wall:.0f}% of the "
+          f"simulated wall time)")
     return 0
 
 

@@ -132,6 +132,7 @@ def test_profile_controller_times_every_python_callback(capsys):
     module = _Load("profile_controller")
     assert module.main(["--scenario", "flat_trot", "--duration", "0.1"]) == 0
     out = capsys.readouterr().out
+    assert "all timed Python callbacks" in out
     for key in ("CpgUnit._CalcDesiredState", "CpgUnit.DoCalcTimeDerivatives",
                 "StateAnalysisObserver._Update", "FallDetector._Check"):
         assert key in out
