@@ -336,6 +336,21 @@ def EvaluateReference(rt: _Runtime, t: float, z, reflex) -> np.ndarray:
 _NO_REFLEX = np.zeros(NUM_LEGS)
 
 
+def BlendTargets(offsets: _Blend, params: CpgParams, t: float,
+                 transition_s: float | None):
+    """(duration, offset target) of a run-time change at time t: the
+    duration checked, and new leg offsets reached the shortest way round
+    the cycle from where the running offset blend is."""
+    d = params.transition_s if transition_s is None else transition_s
+    if not (np.isfinite(d) and d >= 0):
+        raise ValueError(f"transition_s must be >= 0, got {d!r}")
+    target = np.asarray(params.phase_offsets, dtype=float)
+    if not SameValues(target, offsets.end):
+        current, _ = offsets.At(t)
+        target = current + (np.mod(target - current + 0.5, 1.0) - 0.5)
+    return d, target
+
+
 class CpgRunTimeChanges:
     """The run-time change API of a CPG unit, for any unit that provides
     ``get_params(context)`` and ``_Blend(context, params, transition_s)``
@@ -502,14 +517,7 @@ class CpgUnit(CpgRunTimeChanges, LeafSystem):
                              f"{params.num_harmonics}")
         rt = self._Runtime(context)
         t = context.get_time()
-        d = params.transition_s if transition_s is None else transition_s
-        if not (np.isfinite(d) and d >= 0):
-            raise ValueError(f"transition_s must be >= 0, got {d!r}")
-        current, _ = rt.offsets.At(t)
-        offsets = np.asarray(params.phase_offsets, dtype=float)
-        if not SameValues(offsets, rt.offsets.end):
-            # The shortest way round the cycle.
-            offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
+        d, offsets = BlendTargets(rt.offsets, params, t, transition_s)
         context.get_mutable_abstract_parameter(self._params_index).set_value(
             _MakeRuntime(
                 params, self._signs,

@@ -132,9 +132,9 @@ from pydrake.systems.primitives import (ConstantVectorSource, Integrator,
                                         SelectorParams, SymbolicVectorSystem,
                                         WrapToSystem)
 
-from cpg_drake.cpg_unit import (CpgParams, CpgRunTimeChanges, NeuronGains,
-                                NeuronSigns, SameValues,
-                                _Blend, _PackNetwork, _UnpackNetwork)
+from cpg_drake.cpg_unit import (BlendTargets, CpgParams, CpgRunTimeChanges,
+                                NeuronGains, NeuronSigns, _Blend,
+                                _PackNetwork, _UnpackNetwork)
 from cpg_drake.gaits import NUM_LEGS
 from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
 
@@ -752,13 +752,7 @@ class PrimitivesCpgUnit(CpgRunTimeChanges, Diagram):
         self._CheckHarmonics(params)
         book = self._Book(context)
         t = context.get_time()
-        d = params.transition_s if transition_s is None else transition_s
-        if not (np.isfinite(d) and d >= 0):
-            raise ValueError(f"transition_s must be >= 0, got {d!r}")
-        current, _ = book.offsets.At(t)
-        offsets = np.asarray(params.phase_offsets, dtype=float)
-        if not SameValues(offsets, book.offsets.end):
-            offsets = current + (np.mod(offsets - current + 0.5, 1.0) - 0.5)
+        d, offsets = BlendTargets(book.offsets, params, t, transition_s)
         new = self._BookFromParams(params)
         new.coefficients = book.coefficients.Retarget(
             np.stack([params.a, params.b]), t, d)
