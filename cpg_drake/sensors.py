@@ -21,16 +21,15 @@ from cpg_drake.gaits import NUM_LEGS
 from cpg_drake.robot import QuadrupedIndices
 
 
-def QuaternionToRpy(q_wxyz) -> np.ndarray:
+def QuaternionToRpy(w, x, y, z) -> tuple:
     """Roll, pitch, yaw (Drake's RollPitchYaw convention, R = Rz Ry Rx) of
-    unit quaternions (w, x, y, z); vectorised over leading axes."""
-    q = np.asarray(q_wxyz, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
+    the quaternion (w, x, y, z), normalized first; scalar math (the body
+    sensor calls it at every controller tick)."""
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return (math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+            math.asin(min(1.0, max(-1.0, 2 * (w * y - z * x)))),
+            math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
 class BodyStateSensor(LeafSystem):
@@ -69,17 +68,10 @@ class BodyStateSensor(LeafSystem):
     def _CalcPose(self, context, output):
         x = self._state_port.Eval(context)
         i = self._base_q
-        # QuaternionToRpy for one quaternion, in scalar math (per tick).
-        w, qx, qy, qz = x[i[0]], x[i[1]], x[i[2]], x[i[3]]
-        n = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
-        w, qx, qy, qz = w / n, qx / n, qy / n, qz / n
         out = output.get_mutable_value()
         out[0], out[1], out[2] = x[i[4]], x[i[5]], x[i[6]]
-        out[3] = math.atan2(2 * (w * qx + qy * qz),
-                            1 - 2 * (qx * qx + qy * qy))
-        out[4] = math.asin(min(1.0, max(-1.0, 2 * (w * qy - qz * qx))))
-        out[5] = math.atan2(2 * (w * qz + qx * qy),
-                            1 - 2 * (qy * qy + qz * qz))
+        out[3], out[4], out[5] = QuaternionToRpy(x[i[0]], x[i[1]], x[i[2]],
+                                                 x[i[3]])
 
     def _CalcVelocity(self, context, output):
         x = self._state_port.Eval(context)
