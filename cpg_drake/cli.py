@@ -29,14 +29,14 @@ class CliError(Exception):
 
 
 def _Perturb(args) -> int:
-    from cpg_drake.cpg_unit import CpgParams
-    from cpg_drake.gaits import GetGait
+    from cpg_drake.cpg.unit import CpgParams
+    from cpg_drake.cpg.gaits import GetGait
     from cpg_drake.io import WriteJsonAtomic
-    from cpg_drake.network import AppendixBPreset
-    from cpg_drake.networks import LoadGaitNetwork
-    from cpg_drake.perturbation import (PerturbationConfig,
-                                        PlotPerturbation,
-                                        RunPerturbationExperiment)
+    from cpg_drake.cpg.network import AppendixBPreset
+    from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
+    from cpg_drake.cpg.perturbation import (PerturbationConfig,
+                                            RunPerturbationExperiment)
+    from cpg_drake.viz.plotting import PlotPerturbation
 
     out = Path(args.out)
     preset = AppendixBPreset()
@@ -71,7 +71,7 @@ def _Perturb(args) -> int:
 
 
 def _Train(args) -> int:
-    from cpg_drake.training import TrainAndCertify, TrainingConfig
+    from cpg_drake.cpg.training import TrainAndCertify, TrainingConfig
 
     config = TrainingConfig(seed=args.seed, method=args.method,
                             max_iterations=args.max_iterations)
@@ -87,9 +87,9 @@ def _Train(args) -> int:
 
 
 def _Gaits(args) -> int:
-    from cpg_drake.gaits import GAITS
-    from cpg_drake.klibrary import GAIT_MOTIONS
-    from cpg_drake.networks import NetworkPath
+    from cpg_drake.cpg.gaits import GAITS
+    from cpg_drake.robot.klibrary import GAIT_MOTIONS
+    from cpg_drake.cpg.shipped_networks import NetworkPath
 
     print(f"{'gait':6s} {'LF':>5s} {'RF':>5s} {'LH':>5s} {'RH':>5s}  "
           f"T(s)  duty  vmax  shipped network (|Floquet| nontrivial max)")
@@ -97,7 +97,7 @@ def _Gaits(args) -> int:
         path = NetworkPath(gait.name)
         note = "-"
         if path.exists():
-            from cpg_drake.network import RecurrentNetwork
+            from cpg_drake.cpg.network import RecurrentNetwork
             net = RecurrentNetwork.Load(path)
             mult = net.floquet_multipliers
             note = f"{path.name} ({mult[1]:.3f})" if len(mult) > 1 else \
@@ -110,7 +110,7 @@ def _Gaits(args) -> int:
 
 
 def _LoadScenarioArgs(args):
-    from cpg_drake.scenarios import LoadScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
     if args.scenario and args.scenario_file:
         raise CliError("use --scenario NAME or --scenario-file FILE "
                        "--scenario-name NAME, not both")
@@ -123,7 +123,7 @@ def _LoadScenarioArgs(args):
         if not args.duration > 0:
             raise CliError(f"--duration must be > 0 s, got {args.duration}")
         scenario.duration_s = args.duration
-        from cpg_drake.scenarios import ValidateScenario
+        from cpg_drake.simulation.scenarios import ValidateScenario
         ValidateScenario(scenario)
     return name or "default", scenario
 
@@ -139,7 +139,7 @@ def _MakeMeshcat():
 
 
 def _Run(args) -> int:
-    from cpg_drake.run import RunScenario
+    from cpg_drake.simulation.run import RunScenario
 
     name, scenario = _LoadScenarioArgs(args)
     out = Path(args.out or f"out/{name}")
@@ -149,7 +149,7 @@ def _Run(args) -> int:
     m = result.metrics
     if args.video and result.logs is not None and result.logs["t"].size > 1:
         from cpg_drake.io import WriteJsonAtomic
-        from cpg_drake.video import RenderVideo
+        from cpg_drake.viz.video import RenderVideo
         video = RenderVideo(scenario, result.logs, args.video,
                             fps=args.video_fps)
         m["video"] = {k: v for k, v in video.items()
@@ -172,7 +172,7 @@ def _Run(args) -> int:
 
 
 def _Scenarios(args) -> int:
-    from cpg_drake.scenarios import (DefaultScenariosFile, LoadScenario,
+    from cpg_drake.simulation.scenarios import (DefaultScenariosFile, LoadScenario,
                                      ScenarioNames)
     path = args.scenario_file or DefaultScenariosFile()
     for name in ScenarioNames(path):
@@ -182,7 +182,7 @@ def _Scenarios(args) -> int:
 
 
 def _Bench(args) -> int:
-    from cpg_drake.bench import RunBenchmark
+    from cpg_drake.studies.bench import RunBenchmark
     from cpg_drake.io import WriteJsonAtomic
 
     if args.repeats < 1 or args.duration <= 0:
@@ -209,13 +209,13 @@ def _Bench(args) -> int:
 
 def _Ablation(args) -> int:
     import yaml
-    from cpg_drake.ablation import RunAblation
+    from cpg_drake.studies.ablation import RunAblation
     overrides = yaml.safe_load(args.overrides) if args.overrides else None
     if overrides is not None and not isinstance(overrides, dict):
         raise CliError("--overrides must be a YAML mapping")
     result = RunAblation(args.out, args.trials, args.workers, overrides,
                          progress=not args.no_progress)
-    from cpg_drake.ablation import FormatAblation
+    from cpg_drake.studies.ablation import FormatAblation
     print(FormatAblation(result))
     print(f"wrote {Path(args.out) / 'ablation.json'} and ablation.md")
     return 0
@@ -300,7 +300,7 @@ def MakeParser() -> argparse.ArgumentParser:
     p = sub.add_parser("gaits", help="list the gaits and shipped networks")
     p.set_defaults(func=_Gaits)
 
-    from cpg_drake.sweep import AddSweepParser
+    from cpg_drake.studies.sweep.runner import AddSweepParser
     AddSweepParser(sub)
     return parser
 

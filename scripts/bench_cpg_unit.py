@@ -30,9 +30,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
                                         Multiplexer, ZeroOrderHold)
 
-from cpg_drake.cpg_unit import CpgUnit
-from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit
-from cpg_drake.diagram import MakeCpgParams
+from cpg_drake.cpg.unit import CpgUnit
+from cpg_drake.cpg.unit_primitives import MakePrimitivesCpgUnit
+from cpg_drake.simulation.diagram import MakeCpgParams
 
 STEP = 1e-3
 

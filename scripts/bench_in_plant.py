@@ -31,13 +31,13 @@ from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.cpg_unit import CpgUnit
-from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit
-from cpg_drake.diagram import MakeCpgParams
-from cpg_drake.robot import JOINT_TYPES, AddQuadruped, QuadrupedIndices
-from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import LoadScenario
-from cpg_drake.terrain import AddTerrain
+from cpg_drake.cpg.unit import CpgUnit
+from cpg_drake.cpg.unit_primitives import MakePrimitivesCpgUnit
+from cpg_drake.simulation.diagram import MakeCpgParams
+from cpg_drake.robot.model import JOINT_TYPES, AddQuadruped, QuadrupedIndices
+from cpg_drake.simulation.run import RunScenario
+from cpg_drake.simulation.scenarios import LoadScenario
+from cpg_drake.robot.terrain import AddTerrain
 
 
 class TrivialUnit(LeafSystem):

@@ -19,7 +19,7 @@ import json  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 
-from cpg_drake.training import TrainingConfig, TrainNetwork  # noqa: E402
+from cpg_drake.cpg.training import TrainingConfig, TrainNetwork  # noqa: E402
 
 
 def main(argv=None):

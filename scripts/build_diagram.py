@@ -6,7 +6,7 @@ ports; optionally writes the system graph (Graphviz) as DOT text or a PNG.
         [--scenario-text '{cpg: {gait: walk}}'] [--no-loggers]
         [--dot FILE.dot] [--png FILE.png] [--max-depth 1]
 
-For every system of ``cpg_drake.diagram.MakeQuadrupedDiagram``'s diagram it
+For every system of ``cpg_drake.simulation.diagram.MakeQuadrupedDiagram``'s diagram it
 prints the system's name and class, then each input port with the output
 port that feeds it and each output port with its size (``abstract`` for
 non-vector ports). ``--png`` renders the graph with pydot, which needs
@@ -22,8 +22,8 @@ from pathlib import Path
 
 from pydrake.systems.framework import PortDataType
 
-from cpg_drake.diagram import MakeQuadrupedDiagram
-from cpg_drake.scenarios import LoadScenario
+from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
+from cpg_drake.simulation.scenarios import LoadScenario
 
 
 def PortSize(port) -> str:

@@ -12,8 +12,8 @@ import argparse
 import sys
 import time
 
-from cpg_drake.gaits import GAITS
-from cpg_drake.klibrary import BuildKLibrary, LibraryPath
+from cpg_drake.cpg.gaits import GAITS
+from cpg_drake.robot.klibrary import BuildKLibrary, LibraryPath
 
 
 def main(argv=None):

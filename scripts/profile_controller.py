@@ -22,8 +22,11 @@ import functools
 import inspect
 import time
 
-from cpg_drake import (cpg_unit, reflexes, sensors, state_analysis,
-                       supervisor)
+from cpg_drake.cpg import unit as cpg_unit
+from cpg_drake.control import reflexes
+from cpg_drake.control import sensors
+from cpg_drake.control import state_analysis
+from cpg_drake.control import supervisor
 
 _CLASSES = (cpg_unit.CpgUnit, state_analysis.StateAnalysisObserver,
             reflexes._ReflexModule, reflexes.ReflexSum,
@@ -73,8 +76,8 @@ def main(argv=None):
     parser.add_argument("--scenario", default="rock_bars")
     parser.add_argument("--duration", type=float, default=3.0)
     args = parser.parse_args(argv)
-    from cpg_drake.run import RunScenario
-    from cpg_drake.scenarios import LoadScenario
+    from cpg_drake.simulation.run import RunScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
     scenario = LoadScenario(None, args.scenario)
     scenario.duration_s = args.duration
     scenario.output.plot = False

@@ -33,10 +33,10 @@ import sys
 
 import yaml
 
-from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import (CriteriaConfig, DumpScenario, LoadScenario,
+from cpg_drake.simulation.run import RunScenario
+from cpg_drake.simulation.scenarios import (CriteriaConfig, DumpScenario, LoadScenario,
                                  ValidateScenario)
-from cpg_drake.sweep import SetField
+from cpg_drake.studies.sweep.runner import SetField
 
 # The metrics printed first, in this order; the rest follow as JSON.
 SUMMARY_KEYS = ("scenario", "success", "failure_reason", "sim_time_s",

@@ -10,7 +10,7 @@ limit cycle and Floquet multipliers.
 then usually *not* within the tolerances) and integrates the Floquet
 monodromy more coarsely; it shows the steps, not a result. Without it,
 training stops when the free-running cycle meets the tolerances of
-``cpg_drake.training.TrainingConfig`` (1 degree, 2 % amplitude, 1 %
+``cpg_drake.cpg.training.TrainingConfig`` (1 degree, 2 % amplitude, 1 %
 period), which takes 10-40 s depending on the gait.
 
 Printed: the training record (iterations, time, final loss), the measured
@@ -30,11 +30,11 @@ import sys
 
 import numpy as np
 
-from cpg_drake.gaits import GAITS
-from cpg_drake.network import ConstructNetwork
-from cpg_drake.stability import (FloquetMultipliers,
+from cpg_drake.cpg.gaits import GAITS
+from cpg_drake.cpg.construction import ConstructNetwork
+from cpg_drake.cpg.stability import (FloquetMultipliers,
                                  RegulatedFloquetMultipliers)
-from cpg_drake.training import TrainingConfig, TrainNetwork
+from cpg_drake.cpg.training import TrainingConfig, TrainNetwork
 
 QUICK_ITERATIONS = 150
 

@@ -9,9 +9,9 @@ import argparse
 import json
 import sys
 
-from cpg_drake.gaits import GAITS
-from cpg_drake.networks import NetworkPath
-from cpg_drake.training import TrainAndCertify, TrainingConfig
+from cpg_drake.cpg.gaits import GAITS
+from cpg_drake.cpg.shipped_networks import NetworkPath
+from cpg_drake.cpg.training import TrainAndCertify, TrainingConfig
 
 
 def main(argv=None):

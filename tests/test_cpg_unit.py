@@ -4,11 +4,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from cpg_drake.cpg_kernel import EvaluateCpgUnit
-from cpg_drake.cpg_unit import CpgParams, CpgUnit, EvaluateReference
-from cpg_drake.fourier import FourierSeries
-from cpg_drake.gaits import GetGait
-from cpg_drake.network import AppendixBPreset, ConstructNetwork
+from cpg_drake.cpg.kernel import EvaluateCpgUnit
+from cpg_drake.cpg.unit import CpgParams, CpgUnit, EvaluateReference
+from cpg_drake.cpg.fourier import FourierSeries
+from cpg_drake.cpg.gaits import GetGait
+from cpg_drake.cpg.construction import ConstructNetwork
+from cpg_drake.cpg.network import AppendixBPreset
 
 TROT = ConstructNetwork("trot", 1.0)
 WALK = ConstructNetwork("walk", 1.0)

@@ -11,11 +11,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput,
                                         Sine)
 
-from cpg_drake.cpg_unit import CpgParams, CpgUnit
-from cpg_drake.cpg_unit_primitives import PrimitivesCpgUnit, MakePrimitivesCpgUnit
-from cpg_drake.gaits import GetGait
-from cpg_drake.network import AppendixBPreset, ConstructNetwork
-from cpg_drake.networks import LoadGaitNetwork
+from cpg_drake.cpg.unit import CpgParams, CpgUnit
+from cpg_drake.cpg.unit_primitives import PrimitivesCpgUnit, MakePrimitivesCpgUnit
+from cpg_drake.cpg.gaits import GetGait
+from cpg_drake.cpg.construction import ConstructNetwork
+from cpg_drake.cpg.network import AppendixBPreset
+from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 
 TROT = LoadGaitNetwork("trot")
 WALK = LoadGaitNetwork("walk")

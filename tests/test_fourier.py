@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cpg_drake.fourier import FourierSeries
+from cpg_drake.cpg.fourier import FourierSeries
 
 
 def _Known(t, T):

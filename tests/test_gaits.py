@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cpg_drake.gaits import GAITS, LEGS, Gait, GetGait
+from cpg_drake.cpg.gaits import GAITS, LEGS, Gait, GetGait
 
 
 def test_table_one_gaits_and_leg_order():

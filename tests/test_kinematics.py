@@ -6,13 +6,13 @@ from pydrake.geometry import SceneGraph, Sphere
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from cpg_drake.gaits import LEGS
-from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, FootPosition,
+from cpg_drake.cpg.gaits import LEGS
+from cpg_drake.robot.kinematics import (DEFAULT_LEG_GEOMETRY, FootPosition,
                                   FootPositionInBody, InverseJacobian,
                                   InverseKinematics, InverseKinematicsInBody,
                                   Jacobian, LegGeometry, LegIndex,
                                   LegKinematics)
-from cpg_drake.robot import (JOINT_TYPES, SLIDER, AddQuadruped, JointName,
+from cpg_drake.robot.model import (JOINT_TYPES, SLIDER, AddQuadruped, JointName,
                              LinkName, RobotConfig)
 
 G = DEFAULT_LEG_GEOMETRY

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from cpg_drake.fourier import FourierSeries
-from cpg_drake.gaits import GAITS, LEGS
-from cpg_drake.kinematics import DEFAULT_LEG_GEOMETRY, FootPosition
-from cpg_drake.klibrary import (GAIT_MOTIONS, BuildKLibrary, KLibrary,
+from cpg_drake.cpg.fourier import FourierSeries
+from cpg_drake.cpg.gaits import GAITS, LEGS
+from cpg_drake.robot.kinematics import DEFAULT_LEG_GEOMETRY, FootPosition
+from cpg_drake.robot.klibrary import (GAIT_MOTIONS, BuildKLibrary, KLibrary,
                                 LibraryPath, LoadKLibrary)
-from cpg_drake.leg_motion import (FootPositions, FootTrajectory,
+from cpg_drake.robot.leg_motion import (FootPositions, FootTrajectory,
                                   JointPatterns, LegMotionDesign,
                                   PatternCoefficients)
 

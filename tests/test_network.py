@@ -1,11 +1,12 @@
 import numpy as np
 import pytest
 
-from cpg_drake.gaits import GAITS, GetGait
-from cpg_drake.network import (AppendixBPreset, ConstructNetwork,
-                               RecurrentNetwork, TargetTrajectory)
-from cpg_drake.networks import LoadGaitNetwork
-from cpg_drake.stability import (FloquetMultipliers, MeasureLimitCycle,
+from cpg_drake.cpg.gaits import GAITS, GetGait
+from cpg_drake.cpg.construction import ConstructNetwork
+from cpg_drake.cpg.network import (AppendixBPreset, RecurrentNetwork,
+                                   TargetTrajectory)
+from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
+from cpg_drake.cpg.stability import (FloquetMultipliers, MeasureLimitCycle,
                                  RegulatedFloquetMultipliers)
 
 

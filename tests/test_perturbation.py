@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cpg_drake.cli import main
-from cpg_drake.perturbation import (CASES, InputEnd, NeuronInputs,
+from cpg_drake.cpg.perturbation import (CASES, InputEnd, NeuronInputs,
                                     PerturbationConfig)
 
 

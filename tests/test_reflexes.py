@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 
-from cpg_drake.gaits import LEGS
-from cpg_drake.kinematics import InverseJacobian
-from cpg_drake.reflexes import (BodyBalanceReflex, CollisionReflex,
+from cpg_drake.cpg.gaits import LEGS
+from cpg_drake.robot.kinematics import InverseJacobian
+from cpg_drake.control.reflexes import (BodyBalanceReflex, CollisionReflex,
                                 RpyBalanceReflex)
-from cpg_drake.robot import StandingPose
-from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import LoadScenario
-from cpg_drake.state_analysis import (BodyBalanceConfig, CollisionConfig,
+from cpg_drake.robot.model import StandingPose
+from cpg_drake.simulation.run import RunScenario
+from cpg_drake.simulation.scenarios import LoadScenario
+from cpg_drake.control.state_analysis import (BodyBalanceConfig, CollisionConfig,
                                       ReflexConfig, RpyBalanceConfig,
                                       RotationRpy, StateAnalysisObserver)
 

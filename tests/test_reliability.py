@@ -9,8 +9,8 @@ import yaml
 
 from cpg_drake.cli import main
 from cpg_drake.io import ReadJson, WriteJsonAtomic, WriteNpzAtomic
-from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import DumpScenario, LoadScenario
+from cpg_drake.simulation.run import RunScenario
+from cpg_drake.simulation.scenarios import DumpScenario, LoadScenario
 
 # --- Scenarios -------------------------------------------------------------
 
@@ -92,8 +92,8 @@ def test_cli_bad_input_is_one_line_and_non_zero(capsys):
 
 
 def test_corrupt_network_and_library_files(tmp_path):
-    from cpg_drake.klibrary import KLibrary
-    from cpg_drake.network import RecurrentNetwork
+    from cpg_drake.robot.klibrary import KLibrary
+    from cpg_drake.cpg.network import RecurrentNetwork
     bad = tmp_path / "x.json"
     bad.write_text("{\"W\": ")
     with pytest.raises(ValueError, match=str(bad)):
@@ -116,7 +116,7 @@ def test_a_failing_simulation_still_writes_its_metrics(tmp_path,
                                                        monkeypatch):
     # A reflex that goes non-finite mid-run: the CpgUnit refuses it, the
     # run stops, and the metrics say why.
-    from cpg_drake import reflexes
+    from cpg_drake.control import reflexes
 
     original = reflexes.RpyBalanceReflex.FootVelocities
 
@@ -136,7 +136,7 @@ def test_a_failing_simulation_still_writes_its_metrics(tmp_path,
 
 
 def test_cli_exits_non_zero_when_the_run_fails(tmp_path, monkeypatch):
-    from cpg_drake import run
+    from cpg_drake.simulation import run
 
     def Boom(*args, **kwargs):
         raise RuntimeError("SAP solver failed to converge")

@@ -16,16 +16,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
-from cpg_drake.gaits import LEGS
-from cpg_drake.kinematics import DEFAULT_LEG_GEOMETRY, FootPosition
-from cpg_drake.robot import (BODY_NAME, JOINT_TYPES, LINK_TYPES,
+from cpg_drake.cpg.gaits import LEGS
+from cpg_drake.robot.kinematics import DEFAULT_LEG_GEOMETRY, FootPosition
+from cpg_drake.robot.model import (BODY_NAME, JOINT_TYPES, LINK_TYPES,
                              QUADRUPED_URL, SLIDER, STANDING_HIP_HEIGHT,
                              AddQuadruped, CheckQuadrupedModel, JointName,
                              LinkName, ModelsDir, PdGains, QuadrupedIndices,
                              RegisterModelsPackage, RobotConfig,
                              SetStandingState, StandingPose,
                              StaticSliderCompression)
-from cpg_drake.terrain import AddTerrain, TerrainConfig
+from cpg_drake.robot.terrain import AddTerrain, TerrainConfig
 
 G = DEFAULT_LEG_GEOMETRY
 SAP_POINT = dict(time_step=1e-3, discrete_contact_approximation="sap",

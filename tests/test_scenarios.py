@@ -1,6 +1,6 @@
 import pytest
 
-from cpg_drake.scenarios import (DumpScenario, LoadScenario, Scenario,
+from cpg_drake.simulation.scenarios import (DumpScenario, LoadScenario, Scenario,
                                  ScenarioNames)
 
 

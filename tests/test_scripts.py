@@ -137,7 +137,7 @@ def test_profile_controller_times_every_python_callback(capsys):
                 "StateAnalysisObserver._Update", "FallDetector._Check"):
         assert key in out
     # The wrappers are removed afterwards.
-    from cpg_drake.cpg_unit import CpgUnit
+    from cpg_drake.cpg.unit import CpgUnit
     assert CpgUnit.DoCalcTimeDerivatives.__code__.co_name == \
         "DoCalcTimeDerivatives"
 

@@ -7,8 +7,8 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from cpg_drake.robot import AddQuadruped, QuadrupedIndices
-from cpg_drake.sensors import BodyStateSensor, QuaternionToRpy
+from cpg_drake.robot.model import AddQuadruped, QuadrupedIndices
+from cpg_drake.control.sensors import BodyStateSensor, QuaternionToRpy
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -14,7 +14,7 @@ import time
 import pytest
 import yaml
 
-from cpg_drake.sweep import (AddSweepParser, AppendResult, LatestResults,
+from cpg_drake.studies.sweep.runner import (AddSweepParser, AppendResult, LatestResults,
                              LoadSweep, ParseFieldPath, ParseSweep,
                              ReadResults, RunId, RunSweep, SetField,
                              ShippedSweepsDir, SummarizeSweep,
@@ -338,7 +338,7 @@ def test_local_pool_records_failures_crashes_and_timeouts(tmp_path):
 
 
 def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch):
-    import cpg_drake.sweep as sweep_module
+    import cpg_drake.studies.sweep.runner as sweep_module
 
     # As when a script calls RunSweep without the __main__ guard, or the
     # workers' environment is broken: not the runs' fault, so stop.

@@ -13,7 +13,7 @@ from pydrake.multibody.tree import SpatialInertia, default_model_instance
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from cpg_drake.terrain import (TERRAIN_KINDS, AddTerrain, Terrain,
+from cpg_drake.robot.terrain import (TERRAIN_KINDS, AddTerrain, Terrain,
                                TerrainConfig)
 
 SAP_POINT = MultibodyPlantConfig(time_step=1e-3,

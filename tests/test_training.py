@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from cpg_drake.gaits import GAITS
-from cpg_drake.training import (Pack, PaperRecursionStep,
+from cpg_drake.cpg.gaits import GAITS
+from cpg_drake.cpg.training import (Pack, PaperRecursionStep,
                                 RolloutWithSensitivities, TrainingConfig,
                                 TrainNetwork, Unpack)
 
@@ -53,7 +53,7 @@ def test_vectorised_recursion_is_the_papers_p_q_r():
 
 def _SensitivityOfLastState(theta, x0, steps, dt, k):
     # d x_k(steps)/d theta via the linearity of the gradient in the error.
-    import cpg_drake.training as tr
+    import cpg_drake.cpg.training as tr
     W, tau, alpha = Unpack(theta)
     x = x0.copy()
     S = np.zeros((1, 8, theta.size))

@@ -1,12 +1,12 @@
-"""Offscreen videos of a run (cpg_drake.video): tiny renders only."""
+"""Offscreen videos of a run (cpg_drake.viz.video): tiny renders only."""
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import LoadScenario
-from cpg_drake.video import (CameraConfig, FrameTimes, LookAt, RenderVideo,
+from cpg_drake.simulation.run import RunScenario
+from cpg_drake.simulation.scenarios import LoadScenario
+from cpg_drake.viz.video import (CameraConfig, FrameTimes, LookAt, RenderVideo,
                              SaveFrame, _GifDelaysMs, _Smooth)
 
 W, H, FPS = 160, 120, 10

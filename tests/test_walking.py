@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from cpg_drake.cli import main
-from cpg_drake.run import RunScenario
-from cpg_drake.scenarios import (CriteriaConfig, LoadScenario, ScenarioNames,
+from cpg_drake.simulation.run import RunScenario
+from cpg_drake.simulation.scenarios import (CriteriaConfig, LoadScenario, ScenarioNames,
                                  WithFields)
 
 

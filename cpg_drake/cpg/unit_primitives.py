@@ -1,5 +1,5 @@
 """The CPG unit as Drake C++ primitives: the same unit as
-``cpg_drake.cpg_unit.CpgUnit``, with every per-step computation in Drake's
+``cpg_drake.cpg.unit.CpgUnit``, with every per-step computation in Drake's
 C++ systems (``cpg.implementation: primitives``). Since ``CpgUnit``'s
 arithmetic is compiled (``cpg_kernel``), this form is no faster in the
 closed loop (``cpg-drake bench``); it stays as a cross-check of the
@@ -132,11 +132,11 @@ from pydrake.systems.primitives import (ConstantVectorSource, Integrator,
                                         SelectorParams, SymbolicVectorSystem,
                                         WrapToSystem)
 
-from cpg_drake.cpg_unit import (BlendTargets, CpgParams, CpgRunTimeChanges,
+from cpg_drake.cpg.unit import (BlendTargets, CpgParams, CpgRunTimeChanges,
                                 NeuronGains, NeuronSigns, _Blend,
                                 _PackNetwork, _UnpackNetwork)
-from cpg_drake.gaits import NUM_LEGS
-from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
+from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.cpg.network import NUM_NEURONS, RecurrentNetwork
 
 # Rows of ``combine``'s output.
 _ROW_XDOT, _ROW_PSIDOT, _ROW_THETA, _ROW_THETADOT = 0, 8, 12, 16

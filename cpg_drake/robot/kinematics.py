@@ -8,7 +8,7 @@ Frames (Drake monogram notation):
   * F: the foot-sphere center (the origin of the ``{leg}_foot`` link).
 
 Joint vector q4 = (hip_roll, hip_pitch, knee, ankle), the order of
-``cpg_drake.robot.JOINT_TYPES``. The roll axis is +x of B; the three pitch
+``cpg_drake.robot.model.JOINT_TYPES``. The roll axis is +x of B; the three pitch
 axes are +y of the rolled hip. A positive pitch swings the link below the
 joint backward (toward -x). With all angles zero the leg points straight
 down. The slider is the shock absorber along the foot segment; its position
@@ -39,7 +39,7 @@ import math
 import numba
 import numpy as np
 
-from cpg_drake.gaits import LEGS, NUM_LEGS
+from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -17,8 +17,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
-from cpg_drake.gaits import NUM_LEGS
-from cpg_drake.robot import QuadrupedIndices
+from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.robot.model import QuadrupedIndices
 
 
 def QuaternionToRpy(w, x, y, z) -> tuple:

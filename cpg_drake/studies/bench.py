@@ -34,8 +34,8 @@ from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
                                         ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.robot import AddQuadruped, QuadrupedIndices
-from cpg_drake.terrain import AddTerrain
+from cpg_drake.robot.model import AddQuadruped, QuadrupedIndices
+from cpg_drake.robot.terrain import AddTerrain
 
 
 def MakeReplayDiagram(scenario, t, joint_command):
@@ -68,10 +68,10 @@ def MakeCpgOnlyDiagram(params, implementation: str = "leaf_system",
     """The four CPG units alone, reflex inputs at zero, their desired
     states sampled every ``time_step`` by a ZeroOrderHold (as the discrete
     plant samples them)."""
-    from cpg_drake.cpg_unit import CpgUnit
-    from cpg_drake.robot import JOINT_TYPES
+    from cpg_drake.cpg.unit import CpgUnit
+    from cpg_drake.robot.model import JOINT_TYPES
     if implementation == "primitives":
-        from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit as Make
+        from cpg_drake.cpg.unit_primitives import MakePrimitivesCpgUnit as Make
     else:
         Make = CpgUnit
     builder = DiagramBuilder()
@@ -108,9 +108,9 @@ def _TimeAdvance(diagram, scenario, duration, setup=None):
 def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                  repeats: int = 3, progress=None) -> dict:
     """Times the three diagrams; returns the medians and every sample."""
-    from cpg_drake.diagram import MakeCpgParams
-    from cpg_drake.run import RunScenario
-    from cpg_drake.scenarios import LoadScenario
+    from cpg_drake.simulation.diagram import MakeCpgParams
+    from cpg_drake.simulation.run import RunScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
 
     scenario = LoadScenario(None, scenario_name)
     scenario.duration_s = duration

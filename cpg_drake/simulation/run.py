@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator,
                                       SimulatorStatus)
 
-from cpg_drake.supervisor import WalkingSupervisor
+from cpg_drake.control.supervisor import WalkingSupervisor
 from cpg_drake.io import WriteJsonAtomic, WriteNpzAtomic, WriteTextAtomic
 
 
@@ -137,7 +137,7 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
     Never raises for a failure of the robot or the simulation: it is
     recorded in the metrics (``success: false``, ``failure_reason``).
     """
-    from cpg_drake.diagram import MakeQuadrupedDiagram
+    from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
 
     wall_start = time.perf_counter()
     metrics = _BaseMetrics(scenario, name or scenario.description)
@@ -234,7 +234,7 @@ def _Apply(built, context, command, scenario):
 
 
 def _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html):
-    from cpg_drake.scenarios import DumpScenario
+    from cpg_drake.simulation.scenarios import DumpScenario
     out.mkdir(parents=True, exist_ok=True)
     try:
         WriteTextAtomic(out / "scenario.yaml", DumpScenario(scenario))
@@ -245,7 +245,7 @@ def _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html):
             WriteNpzAtomic(out / "logs.npz", seed=np.array(scenario.seed),
                            **logs)
         if scenario.output.plot:
-            from cpg_drake.plotting import PlotRpy
+            from cpg_drake.viz.plotting import PlotRpy
             pose = logs["body_pose_rpy"]
             terrain = None
             if scenario.terrain.kind != "flat" and built is not None:

@@ -8,7 +8,7 @@ pattern, (1/T)∫q dt, so that
     θ(t) = a_0 + Σ_{n=1..N} a_n cos(ω_n t) + b_n sin(ω_n t),  ω_n = 2πn/T.
 
 The published Appendix B coefficients are read the same way (a_0 = 2.2941 rad
-is the knee offset), see ``cpg_drake.network.AppendixBPreset``.
+is the knee offset), see ``cpg_drake.cpg.network.AppendixBPreset``.
 """
 
 from __future__ import annotations

@@ -39,8 +39,8 @@ from pydrake.multibody.tree import (BodyIndex, ForceElementIndex,
                                     PdControllerGains, PrismaticJoint,
                                     PrismaticSpring, RevoluteJoint)
 
-from cpg_drake.gaits import LEGS, NUM_LEGS
-from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, InverseKinematics,
+from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
+from cpg_drake.robot.kinematics import (DEFAULT_LEG_GEOMETRY, InverseKinematics,
                                   LegGeometry)
 from cpg_drake.resources import ModelsDir
 

@@ -48,10 +48,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from cpg_drake.cpg_kernel import EvaluateCpgUnit, PackRuntime, WarmUp
-from cpg_drake.fourier import FourierSeries
-from cpg_drake.gaits import NUM_LEGS, Gait
-from cpg_drake.network import NUM_NEURONS, RecurrentNetwork
+from cpg_drake.cpg.kernel import EvaluateCpgUnit, PackRuntime, WarmUp
+from cpg_drake.cpg.fourier import FourierSeries
+from cpg_drake.cpg.gaits import NUM_LEGS, Gait
+from cpg_drake.cpg.network import NUM_NEURONS, RecurrentNetwork
 
 
 @dataclasses.dataclass(frozen=True)

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cpg_drake.gaits import GetGait
-from cpg_drake.network import ConstructNetwork, RecurrentNetwork
+from cpg_drake.cpg.gaits import GetGait
+from cpg_drake.cpg.construction import ConstructNetwork
+from cpg_drake.cpg.network import RecurrentNetwork
 from cpg_drake.resources import ModelsDir
 
 NETWORK_KINDS = ("trained", "constructed", "appendix_b")
@@ -38,7 +39,7 @@ def LoadGaitNetwork(gait: str, kind: str = "trained",
     if kind == "constructed":
         return ConstructNetwork(gait, period)
     if kind == "appendix_b":
-        from cpg_drake.network import AppendixBPreset
+        from cpg_drake.cpg.network import AppendixBPreset
         return AppendixBPreset().Network()
     raise ValueError(f"Unknown network kind {kind!r}; use one of "
                      f"{NETWORK_KINDS}")

@@ -18,8 +18,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from cpg_drake.gaits import NUM_LEGS
-from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, LegGeometry,
+from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.robot.kinematics import (DEFAULT_LEG_GEOMETRY, LegGeometry,
                                   LegKinematics)
 
 

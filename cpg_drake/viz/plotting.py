@@ -61,3 +61,45 @@ def PlotRpy(t, rpy, path, title: str = "", pushes=(), commands=(),
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=110)
     return fig
+
+
+def PlotPerturbation(runs, metrics, path, config=None):
+    """A figure like Fig. 3: each case's outputs against the unperturbed run.
+
+    Returns the matplotlib Figure (and saves it to ``path`` if given).
+    """
+    import matplotlib
+
+    from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
+    from cpg_drake.cpg.perturbation import CASES, PerturbationConfig
+
+    config = config or PerturbationConfig()
+    t, ref, _, _ = runs["unperturbed"]
+    fig = NewFigure(figsize=(10, 2.1 * len(CASES)))
+    axes = fig.subplots(len(CASES), 1, sharex=True)
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, case_metrics in zip(axes, metrics["cases"]):
+        case = case_metrics["name"]
+        tc, y, _, u = runs[case]
+        for i in range(NUM_LEGS):
+            ax.plot(t, ref[i], "--", color=colors[i], lw=0.8, alpha=0.7)
+            ax.plot(tc, y[i], color=colors[i], lw=1.2,
+                    label=f"θ{i + 1} ({LEGS[i]})")
+        active = np.any(u != 0, axis=0)
+        if np.any(active):
+            ax.axvspan(tc[active][0], tc[active][-1] + config.sample_dt,
+                       color="0.85", zorder=0)
+        ax.set_ylabel("knee (rad)")
+        ax.set_title(f"{case}: recovered {case_metrics['recovery_time_s']:.2f}"
+                     f" s after the input "
+                     f"({case_metrics['recovery_periods']:.2f} T)",
+                     fontsize=9, loc="left")
+    axes[0].legend(ncol=4, fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("CPG outputs under neuron perturbations (solid) vs. "
+                 "unperturbed (dashed); grey: input active", fontsize=10)
+    fig.tight_layout()
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+    return fig

@@ -14,12 +14,12 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
-from cpg_drake.gaits import GAITS
+from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.resources import ModelsDir
-from cpg_drake.robot import RobotConfig
-from cpg_drake.state_analysis import ReflexConfig
-from cpg_drake.supervisor import HeadingConfig, SpeedControlConfig
-from cpg_drake.terrain import TerrainConfig
+from cpg_drake.robot.model import RobotConfig
+from cpg_drake.control.state_analysis import ReflexConfig
+from cpg_drake.control.supervisor import HeadingConfig, SpeedControlConfig
+from cpg_drake.robot.terrain import TerrainConfig
 
 
 # The CpgUnit implementations a scenario may choose (``cpg.implementation``).
@@ -281,7 +281,7 @@ def WithFields(scenario: Scenario, fields: dict) -> Scenario:
     "pushes.0.force_N": 1500})``. Paths are those of ``cpg-drake sweep``.
     """
     import yaml
-    from cpg_drake.sweep import SetField
+    from cpg_drake.studies.sweep.runner import SetField
     data = yaml.safe_load(DumpScenario(scenario))
     for path, value in fields.items():
         SetField(data, path, value)
@@ -300,7 +300,7 @@ def _Finite(value):
 def ValidateScenario(s: Scenario) -> None:
     """Rejects out-of-range values before any simulation starts, with a
     message that names the field and the allowed range."""
-    from cpg_drake.klibrary import LibraryPath, LoadKLibrary
+    from cpg_drake.robot.klibrary import LibraryPath, LoadKLibrary
 
     _Check(_Finite(s.duration_s) and s.duration_s > 0, "duration_s",
            "must be > 0 s", s.duration_s)

@@ -211,8 +211,8 @@ class VideoRenderer:
 
     def __init__(self, scenario, width: int = 640, height: int = 480,
                  camera: CameraConfig | None = None):
-        from cpg_drake.robot import BODY_NAME, AddQuadruped
-        from cpg_drake.terrain import AddTerrain
+        from cpg_drake.robot.model import BODY_NAME, AddQuadruped
+        from cpg_drake.robot.terrain import AddTerrain
 
         _CheckSize(width, height)
         self.camera = CameraConfig() if camera is None else camera

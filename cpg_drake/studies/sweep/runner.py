@@ -217,7 +217,7 @@ def _SchemaFieldNames(tokens) -> typing.Optional[typing.List[str]]:
     Scenario dataclass and Drake's ``__fields__``), or None if unknown. This
     finds optional fields that ``DumpScenario`` leaves out when unset."""
     try:
-        from cpg_drake.scenarios import Scenario
+        from cpg_drake.simulation.scenarios import Scenario
         tp = Scenario
         for token in tokens:
             tp = _Unwrap(tp)
@@ -420,7 +420,7 @@ class Sweep:
     def BaseScenarioData(self) -> dict:
         """The base scenario plus ``overrides``, validated, as a plain
         dict (every field, as ``DumpScenario`` writes it)."""
-        from cpg_drake.scenarios import DumpScenario, LoadScenario
+        from cpg_drake.simulation.scenarios import DumpScenario, LoadScenario
         try:
             base = LoadScenario(self.base_scenario_file, self.base_scenario)
         except ValueError as e:
@@ -494,7 +494,7 @@ class Sweep:
 
 
 def _Canonical(data: dict, what: str) -> str:
-    from cpg_drake.scenarios import DumpScenario, LoadScenario
+    from cpg_drake.simulation.scenarios import DumpScenario, LoadScenario
     text = yaml.dump(data, Dumper=_Dumper, sort_keys=False)
     try:
         scenario = LoadScenario(scenario_text=text)
@@ -831,8 +831,8 @@ def LatestResults(records) -> typing.Dict[str, dict]:
 def RunScenarioYaml(scenario_yaml: str, out_dir=None, name: str = "") -> dict:
     """The default run function: loads the scenario YAML, builds its own
     diagram, simulates with ``RunScenario`` and returns the metrics."""
-    from cpg_drake.run import RunScenario
-    from cpg_drake.scenarios import LoadScenario
+    from cpg_drake.simulation.run import RunScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
     scenario = LoadScenario(scenario_text=scenario_yaml)
     return RunScenario(scenario, out_dir, name).metrics
 
@@ -1670,7 +1670,7 @@ def AddSweepParser(subparsers) -> None:
     p = subparsers.add_parser(
         "sweep", help="run a grid or random sample of scenarios",
         description="Runs a sweep file (see models/sweeps/ and the "
-                    "cpg_drake.sweep docstring): appends one line per run "
+                    "cpg_drake.studies.sweep.runner docstring): appends one line per run "
                     "to DIR/results.jsonl (rerun to resume), writes "
                     "DIR/summary.md and heat maps.")
     p.add_argument("sweep_file", metavar="SWEEP.yaml",

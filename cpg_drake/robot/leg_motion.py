@@ -22,9 +22,9 @@ import dataclasses
 
 import numpy as np
 
-from cpg_drake.fourier import DEFAULT_NUM_HARMONICS, FourierSeries
-from cpg_drake.gaits import LEGS, NUM_LEGS
-from cpg_drake.kinematics import (DEFAULT_LEG_GEOMETRY, InverseKinematics,
+from cpg_drake.cpg.fourier import DEFAULT_NUM_HARMONICS, FourierSeries
+from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
+from cpg_drake.robot.kinematics import (DEFAULT_LEG_GEOMETRY, InverseKinematics,
                                   LegGeometry)
 
 NUM_JOINT_TYPES = 4  # hip_roll, hip_pitch, knee, ankle

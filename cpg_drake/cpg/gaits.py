@@ -25,7 +25,7 @@ class Gait:
         phase_offsets: φ_i / T for LF, RF, LH, RH, each in [0, 1).
 
     The leg motions run with a gait (period, duty factor) are our design,
-    not Table I's: see ``cpg_drake.klibrary.GAIT_MOTIONS``.
+    not Table I's: see ``cpg_drake.robot.klibrary.GAIT_MOTIONS``.
     """
 
     name: str

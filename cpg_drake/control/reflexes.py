@@ -17,8 +17,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from cpg_drake.gaits import NUM_LEGS
-from cpg_drake.state_analysis import (BodyBalanceConfig, CollisionConfig,
+from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.control.state_analysis import (BodyBalanceConfig, CollisionConfig,
                                       InitialAnalysis, RpyBalanceConfig,
                                       StateAnalysis)
 

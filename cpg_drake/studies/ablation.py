@@ -33,7 +33,7 @@ def ConfigName(enabled: dict) -> str:
 
 def AblationSweep(trial: str, overrides: dict | None = None):
     """The sweep of one trial over the reflex switches."""
-    from cpg_drake.sweep import ParseSweep
+    from cpg_drake.studies.sweep.runner import ParseSweep
     return ParseSweep({
         "name": f"ablation_{trial}",
         "description": f"{trial}: every combination of the reflexes",
@@ -48,7 +48,7 @@ def AblationSweep(trial: str, overrides: dict | None = None):
 def RunAblation(out_dir, trials=TRIALS, workers=None, overrides=None,
                 progress: bool = True) -> dict:
     """Runs the ablation; writes ``ablation.json`` and ``ablation.md``."""
-    from cpg_drake.sweep import RunSweep
+    from cpg_drake.studies.sweep.runner import RunSweep
     out = Path(out_dir)
     table = {}
     for trial in trials:

@@ -27,18 +27,18 @@ from pydrake.systems.primitives import (ConstantVectorSource,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.cpg_unit import CpgParams, CpgUnit
-from cpg_drake.gaits import NUM_LEGS, GetGait
-from cpg_drake.klibrary import KLibrary, LoadKLibrary
-from cpg_drake.leg_motion import LegMotionDesign
-from cpg_drake.networks import LoadGaitNetwork
-from cpg_drake.robot import (JOINT_TYPES, AddQuadruped, QuadrupedIndices,
+from cpg_drake.cpg.unit import CpgParams, CpgUnit
+from cpg_drake.cpg.gaits import NUM_LEGS, GetGait
+from cpg_drake.robot.klibrary import KLibrary, LoadKLibrary
+from cpg_drake.robot.leg_motion import LegMotionDesign
+from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
+from cpg_drake.robot.model import (JOINT_TYPES, AddQuadruped, QuadrupedIndices,
                              SetStandingState)
-from cpg_drake.reflexes import (BodyBalanceReflex, CollisionReflex,
+from cpg_drake.control.reflexes import (BodyBalanceReflex, CollisionReflex,
                                 ReflexSum, RpyBalanceReflex)
-from cpg_drake.sensors import BodyStateSensor, FallDetector, FootContactSensor
-from cpg_drake.state_analysis import ReflexConfig, StateAnalysisObserver
-from cpg_drake.terrain import AddTerrain
+from cpg_drake.control.sensors import BodyStateSensor, FallDetector, FootContactSensor
+from cpg_drake.control.state_analysis import ReflexConfig, StateAnalysisObserver
+from cpg_drake.robot.terrain import AddTerrain
 
 
 # Legs on each side, for steering (indices into LEGS = LF, RF, LH, RH).
@@ -190,7 +190,7 @@ def AddCpgController(builder: DiagramBuilder, plant, indices:
         raise ValueError(f"AddCpgController needs one CpgParams per joint "
                          f"type {JOINT_TYPES}, got {len(params)}")
     if implementation == "primitives":
-        from cpg_drake.cpg_unit_primitives import MakePrimitivesCpgUnit as Make
+        from cpg_drake.cpg.unit_primitives import MakePrimitivesCpgUnit as Make
     elif implementation == "leaf_system":
         Make = CpgUnit
     else:

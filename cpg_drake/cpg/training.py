@@ -34,8 +34,8 @@ import time
 
 import numpy as np
 
-from cpg_drake.gaits import Gait, GetGait
-from cpg_drake.network import (NUM_NEURONS, RecurrentNetwork,
+from cpg_drake.cpg.gaits import Gait, GetGait
+from cpg_drake.cpg.network import (NUM_NEURONS, RecurrentNetwork,
                                TargetTrajectory)
 
 _N = NUM_NEURONS
@@ -230,7 +230,7 @@ def TrainNetwork(gait: Gait | str, period: float = 1.0,
             default: a random initialisation from ``config.seed``.
         progress: Optional callable(iteration, loss) for reporting.
     """
-    from cpg_drake.stability import MeasureLimitCycle
+    from cpg_drake.cpg.stability import MeasureLimitCycle
 
     if isinstance(gait, str):
         gait = GetGait(gait)
@@ -328,8 +328,8 @@ def TrainAndCertify(gait: str, period: float = 1.0,
     Returns:
         (network with its Floquet multipliers, record dict for the file).
     """
-    from cpg_drake.network import ConstructNetwork
-    from cpg_drake.stability import (FloquetMultipliers,
+    from cpg_drake.cpg.construction import ConstructNetwork
+    from cpg_drake.cpg.stability import (FloquetMultipliers,
                                      RegulatedFloquetMultipliers)
 
     if initial not in ("random", "constructed"):

@@ -5,7 +5,7 @@ about 2000 into neuron 1 at t = 2 s, a constant -20 into neuron 2, a ramp of
 40 /s into neuron 3 and 20 exp(sin(2πt/T)) into neuron 4, from t = 1 s to
 2 s. We read "p rad/s into neuron i" as a rate of the neuron state,
 ẋ_i += p, and apply it through the unit's ``reflex`` port as r_i = κ_i p
-(see ``cpg_drake.cpg_unit``). The impact is a rectangular pulse of
+(see ``cpg_drake.cpg.unit``). The impact is a rectangular pulse of
 ``impact_width_s`` (1 ms by default, one plant step: Δx_1 ≈ 2).
 """
 
@@ -21,9 +21,9 @@ from pydrake.systems.primitives import (LogVectorOutput, MatrixGain,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.cpg_unit import CpgParams, CpgUnit, NeuronGains
-from cpg_drake.fourier import FourierSeries
-from cpg_drake.gaits import NUM_LEGS
+from cpg_drake.cpg.unit import CpgParams, CpgUnit, NeuronGains
+from cpg_drake.cpg.fourier import FourierSeries
+from cpg_drake.cpg.gaits import NUM_LEGS
 
 
 @dataclasses.dataclass
@@ -179,46 +179,3 @@ def RunPerturbationExperiment(params: CpgParams,
             np.max(np.abs(np.diff(ref, axis=1))) / config.sample_dt),
     }
     return metrics, runs
-
-
-def PlotPerturbation(runs, metrics, path, config: PerturbationConfig | None
-                     = None):
-    """A figure like Fig. 3: each case's outputs against the unperturbed run.
-
-    Returns the matplotlib Figure (and saves it to ``path`` if given).
-    """
-    import matplotlib
-
-    from cpg_drake.gaits import LEGS
-    from cpg_drake.plotting import NewFigure
-
-    config = config or PerturbationConfig()
-    t, ref, _, _ = runs["unperturbed"]
-    fig = NewFigure(figsize=(10, 2.1 * len(CASES)))
-    axes = fig.subplots(len(CASES), 1, sharex=True)
-    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
-    for ax, case_metrics in zip(axes, metrics["cases"]):
-        case = case_metrics["name"]
-        tc, y, _, u = runs[case]
-        for i in range(NUM_LEGS):
-            ax.plot(t, ref[i], "--", color=colors[i], lw=0.8, alpha=0.7)
-            ax.plot(tc, y[i], color=colors[i], lw=1.2,
-                    label=f"θ{i + 1} ({LEGS[i]})")
-        active = np.any(u != 0, axis=0)
-        if np.any(active):
-            ax.axvspan(tc[active][0], tc[active][-1] + config.sample_dt,
-                       color="0.85", zorder=0)
-        ax.set_ylabel("knee (rad)")
-        ax.set_title(f"{case}: recovered {case_metrics['recovery_time_s']:.2f}"
-                     f" s after the input "
-                     f"({case_metrics['recovery_periods']:.2f} T)",
-                     fontsize=9, loc="left")
-    axes[0].legend(ncol=4, fontsize=8, loc="upper right")
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle("CPG outputs under neuron perturbations (solid) vs. "
-                 "unperturbed (dashed); grey: input active", fontsize=10)
-    fig.tight_layout()
-    if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
-    return fig

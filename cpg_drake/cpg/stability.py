@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from cpg_drake.network import (NUM_NEURONS, RecurrentNetwork,
+from cpg_drake.cpg.network import (NUM_NEURONS, RecurrentNetwork,
                                SimulateNetwork, TargetTrajectory)
 
 

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cpg_drake.fourier import DEFAULT_NUM_HARMONICS
-from cpg_drake.gaits import GetGait
+from cpg_drake.cpg.fourier import DEFAULT_NUM_HARMONICS
+from cpg_drake.cpg.gaits import GetGait
 from cpg_drake.io import ReadNpz, WriteNpzAtomic
-from cpg_drake.kinematics import DEFAULT_LEG_GEOMETRY, LegGeometry
-from cpg_drake.leg_motion import LegMotionDesign, PatternCoefficients
+from cpg_drake.robot.kinematics import DEFAULT_LEG_GEOMETRY, LegGeometry
+from cpg_drake.robot.leg_motion import LegMotionDesign, PatternCoefficients
 from cpg_drake.resources import ModelsDir
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""§III: the biomimetic controller (sensors, state analysis, reflexes, supervisor, commands)."""

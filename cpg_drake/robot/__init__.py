@@ -1,0 +1,1 @@
+"""The quadruped: model, kinematics, terrains, leg motions and the k-library (§III-A, §IV)."""

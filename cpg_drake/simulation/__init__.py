@@ -1,0 +1,1 @@
+"""Scenarios, the quadruped diagram and running it."""

@@ -1,0 +1,1 @@
+"""Many runs: sweeps, the reflex ablation, the benchmark."""
