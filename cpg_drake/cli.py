@@ -29,7 +29,7 @@ class CliError(Exception):
 
 
 def _Perturb(args) -> int:
-    from cpg_drake.cpg.unit import CpgParams
+    from cpg_drake.cpg.params import CpgParams
     from cpg_drake.cpg.gaits import GetGait
     from cpg_drake.io import WriteJsonAtomic
     from cpg_drake.cpg.network import AppendixBPreset
@@ -193,14 +193,12 @@ def _Bench(args) -> int:
                               flush=True))
     print(f"{args.scenario}, {args.duration} s simulated at "
           f"{result['time_step_s'] * 1e3:g} ms, median of {args.repeats}:")
-    for name in ("full", "full_primitives", "floor", "cpg",
-                 "cpg_primitives"):
+    for name in ("full", "floor", "cpg"):
         r = result[name]
-        print(f"  {name:15s} {r['realtime_factor']:6.2f}x real time "
+        print(f"  {name:6s} {r['realtime_factor']:6.2f}x real time "
               f"({r['wall_per_sim_s'] * 1e3:.0f} ms per simulated s)")
     print(f"  overhead ratio wall(full)/wall(floor) = "
-          f"{result['overhead_ratio']:.2f} (CpgUnit), "
-          f"{result['overhead_ratio_primitives']:.2f} (PrimitivesCpgUnit)")
+          f"{result['overhead_ratio']:.2f}")
     if args.out:
         WriteJsonAtomic(args.out, result)
         print(f"  wrote {args.out}")

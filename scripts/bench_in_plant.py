@@ -4,9 +4,8 @@
 Replays logged rock-bar commands into the plant (the ``cpg-drake bench``
 floor) and adds four systems whose desired states a 1 kHz ZeroOrderHold
 samples, as the plant samples the CPG's: ``trivial`` Python LeafSystems
-(12 continuous states, an 8-vector output, no arithmetic), the ``CpgUnit``
-LeafSystem, or ``PrimitivesCpgUnit``. Each set is also timed without the
-plant. The repeats are interleaved and medians reported; "in the loop" is
+(12 continuous states, an 8-vector output, no arithmetic) or the
+``CpgUnit`` LeafSystem. Each set is also timed without the plant. The repeats are interleaved and medians reported; "in the loop" is
 (with plant - floor) and "alone" is the set without the plant, both per
 1 ms step.
 
@@ -31,13 +30,12 @@ from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.trajectories import PiecewisePolynomial
 
+from cpg_drake.control.cpg_commander import MakeCpgParams
 from cpg_drake.cpg.unit import CpgUnit
-from cpg_drake.cpg.unit_primitives import MakePrimitivesCpgUnit
-from cpg_drake.simulation.diagram import MakeCpgParams
 from cpg_drake.robot.model import JOINT_TYPES, AddQuadruped, QuadrupedIndices
+from cpg_drake.robot.terrain import AddTerrain
 from cpg_drake.simulation.run import RunScenario
 from cpg_drake.simulation.scenarios import LoadScenario
-from cpg_drake.robot.terrain import AddTerrain
 
 
 class TrivialUnit(LeafSystem):
@@ -66,7 +64,6 @@ class TrivialUnit(LeafSystem):
 FACTORIES = {
     "trivial": lambda params, name: TrivialUnit(),
     "cpg_unit": CpgUnit,
-    "primitives": MakePrimitivesCpgUnit,
 }
 
 
@@ -88,8 +85,7 @@ def Build(scenario, t, command, kind, with_plant):
                         plant.get_desired_state_input_port(model))
     units = []
     if kind is not None:
-        params = MakeCpgParams(scenario.cpg.gait, scenario.speed_mps,
-                               scenario.cpg.step_height_m)
+        params = MakeCpgParams(scenario.cpg, scenario.speed_mps)
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
         stacked = builder.AddSystem(Multiplexer([8] * len(JOINT_TYPES)))
         for k, (joint, p) in enumerate(zip(JOINT_TYPES, params)):
@@ -113,10 +109,6 @@ def TimeOnce(scenario, t, command, q0, kind, with_plant, duration):
     if plant is not None:
         plant.SetPositions(plant.GetMyMutableContextFromRoot(context),
                            q0[:plant.num_positions()])
-    for unit in units:
-        if hasattr(unit, "SetInitialState"):
-            unit.SetInitialState(unit.GetMyMutableContextFromRoot(context),
-                                 0.0)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
@@ -135,7 +127,7 @@ def main(argv=None):
     logs = RunScenario(scenario).logs
     t, command = logs["t_joint_command"], logs["joint_command"]
     q0 = logs["plant_state"][:, 0]
-    kinds = [None, "trivial", "cpg_unit", "primitives"]
+    kinds = [None, "trivial", "cpg_unit"]
     samples = {(k, p): [] for k in kinds for p in (True, False)
                if k is not None or p}
     for _ in range(args.repeats):

@@ -22,16 +22,16 @@ import functools
 import inspect
 import time
 
+from cpg_drake.control import (commands, cpg_commander, reflexes, sensors,
+                               state_analysis, supervisor)
 from cpg_drake.cpg import unit as cpg_unit
-from cpg_drake.control import reflexes
-from cpg_drake.control import sensors
-from cpg_drake.control import state_analysis
-from cpg_drake.control import supervisor
+from cpg_drake.simulation import fall
 
 _CLASSES = (cpg_unit.CpgUnit, state_analysis.StateAnalysisObserver,
             reflexes._ReflexModule, reflexes.ReflexSum,
             sensors.BodyStateSensor, sensors.FootContactSensor,
-            sensors.FallDetector, supervisor.WalkingSupervisor)
+            fall.FallDetector, supervisor.WalkingSupervisor,
+            cpg_commander.CpgCommander, commands.CommandSource)
 
 
 def Instrument(totals, own, calls):

@@ -33,10 +33,11 @@ import sys
 
 import yaml
 
+from cpg_drake.simulation.fields import SetField
+from cpg_drake.simulation.metrics import CriteriaConfig
 from cpg_drake.simulation.run import RunScenario
-from cpg_drake.simulation.scenarios import (CriteriaConfig, DumpScenario, LoadScenario,
-                                 ValidateScenario)
-from cpg_drake.studies.sweep.runner import SetField
+from cpg_drake.simulation.scenarios import (DumpScenario, LoadScenario,
+                                            Scenario, ValidateScenario)
 
 # The metrics printed first, in this order; the rest follow as JSON.
 SUMMARY_KEYS = ("scenario", "success", "failure_reason", "sim_time_s",
@@ -71,7 +72,7 @@ def MakeScenario(name, scenario_text="{}", assignments=(), duration=None,
         data = yaml.safe_load(DumpScenario(scenario))
         for text in assignments:
             path, value = ParseAssignment(text)
-            SetField(data, path, value)
+            SetField(data, path, value, schema=Scenario)
         scenario = LoadScenario(scenario_text=yaml.safe_dump(data))
     if duration is not None:
         scenario.duration_s = float(duration)

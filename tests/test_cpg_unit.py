@@ -4,12 +4,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from cpg_drake.cpg.kernel import EvaluateCpgUnit
-from cpg_drake.cpg.unit import CpgParams, CpgUnit, EvaluateReference
+from cpg_drake.cpg.construction import ConstructNetwork
 from cpg_drake.cpg.fourier import FourierSeries
 from cpg_drake.cpg.gaits import GetGait
-from cpg_drake.cpg.construction import ConstructNetwork
+from cpg_drake.cpg.kernel import EvaluateCpgUnit, TargetsSize
 from cpg_drake.cpg.network import AppendixBPreset
+from cpg_drake.cpg.params import (CpgParams, MakeTargets, PackNetwork,
+                                  Retarget, StackedCoefficients)
+from cpg_drake.cpg.unit import CpgUnit
+
+from cpg_oracle import EvaluateReference
 
 TROT = ConstructNetwork("trot", 1.0)
 WALK = ConstructNetwork("walk", 1.0)
@@ -31,9 +35,11 @@ def _Pattern(params, t):
 def test_ports():
     unit = CpgUnit(_KneeParams(), "knee")
     assert unit.get_name() == "knee"
-    assert unit.num_input_ports() == 1
+    assert unit.num_input_ports() == 2
     assert unit.get_reflex_input_port().get_name() == "reflex"
     assert unit.get_reflex_input_port().size() == 4
+    assert unit.get_targets_input_port().get_name() == "targets"
+    assert unit.get_targets_input_port().size() == TargetsSize(6)
     names = [unit.get_output_port(i).get_name()
              for i in range(unit.num_output_ports())]
     assert names == ["position", "velocity", "neurons", "phase",
@@ -93,11 +99,17 @@ def test_derivatives_and_outputs_match_closed_form():
     np.testing.assert_allclose(v_r - v_0, r, atol=1e-12)
 
 
-def _Simulate(unit, duration, context_fn=None, dt=1e-3):
+def _Simulate(unit, duration, targets=None, dt=1e-3):
+    """The unit in a diagram, zero reflex, its targets fixed to
+    ``targets`` (a run-time change scheduled inside it) or its own."""
     builder = DiagramBuilder()
     builder.AddSystem(unit)
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(4)))
     builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
+    if targets is not None:
+        source = builder.AddSystem(ConstantVectorSource(targets))
+        builder.Connect(source.get_output_port(),
+                        unit.get_targets_input_port())
     log = LogVectorOutput(unit.get_position_output_port(), builder, dt)
     vlog = LogVectorOutput(unit.get_velocity_output_port(), builder, dt)
     diagram = builder.Build()
@@ -148,19 +160,22 @@ def test_non_finite_reflex_is_rejected():
 
 def test_run_time_coefficient_change_is_continuous():
     params = _KneeParams()
-    unit = CpgUnit(params)
-    diagram, sim, log, _ = _Simulate(unit, 4.0)
-    sim.AdvanceTo(1.3)
-    unit_context = unit.GetMyMutableContextFromRoot(sim.get_mutable_context())
     a2, b2 = params.a * 1.3, params.b.copy()
     a2[:, 0] = params.a[:, 0] - 0.2
-    unit.SetFourierCoefficients(unit_context, a2, b2, transition_s=0.5)
+    # The change at t = 1.3 s, scheduled in the targets vector.
+    targets = Retarget(MakeTargets(params), 1.3, 0.5,
+                       StackedCoefficients(a2, b2))
+    unit = CpgUnit(params)
+    diagram, sim, log, _ = _Simulate(unit, 4.0, targets)
     sim.AdvanceTo(4.0)
     data = log.FindLog(sim.get_context())
     t, theta = data.sample_times(), data.data()
     steps = np.abs(np.diff(theta, axis=1)).max()
     normal = np.abs(np.diff(theta[:, t < 1.3], axis=1)).max()
     assert steps < 1.5 * normal          # no jump at the change
+    early = t < 1.25
+    assert np.sqrt(np.mean((theta[:, early] -
+                            _Pattern(params, t[early])) ** 2)) < 2e-3
     new = CpgParams(network=TROT, a=a2, b=b2, period=1.0)
     late = t > 2.5
     err = theta[:, late] - _Pattern(new, t[late])
@@ -169,12 +184,11 @@ def test_run_time_coefficient_change_is_continuous():
 
 def test_run_time_gait_change_trot_to_walk():
     params = _KneeParams()
+    targets = Retarget(MakeTargets(params), 2.0, 1.0,
+                       phase_offsets=GetGait("walk").phase_offsets,
+                       network=PackNetwork(WALK, 1.0))
     unit = CpgUnit(params)
-    diagram, sim, log, _ = _Simulate(unit, 6.0)
-    sim.AdvanceTo(2.0)
-    unit_context = unit.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    unit.SetGait(unit_context, GetGait("walk"), network=WALK,
-                 transition_s=1.0)
+    diagram, sim, log, _ = _Simulate(unit, 6.0, targets)
     sim.AdvanceTo(6.0)
     data = log.FindLog(sim.get_context())
     t, theta = data.sample_times(), data.data()
@@ -188,11 +202,10 @@ def test_run_time_gait_change_trot_to_walk():
 
 def test_period_change():
     params = _KneeParams()
+    targets = Retarget(MakeTargets(params), 1.0, 1.0,
+                       network=PackNetwork(TROT, 0.7))
     unit = CpgUnit(params)
-    diagram, sim, log, _ = _Simulate(unit, 5.0)
-    sim.AdvanceTo(1.0)
-    unit.SetPeriod(unit.GetMyMutableContextFromRoot(
-        sim.get_mutable_context()), 0.7)
+    diagram, sim, log, _ = _Simulate(unit, 5.0, targets)
     sim.AdvanceTo(5.0)
     data = log.FindLog(sim.get_context())
     t, theta = data.sample_times(), data.data()
@@ -200,6 +213,40 @@ def test_period_change():
     spectrum = np.abs(np.fft.rfft(theta[0, late] - theta[0, late].mean()))
     freqs = np.fft.rfftfreq(late.sum(), t[1] - t[0])
     assert freqs[np.argmax(spectrum)] == pytest.approx(1 / 0.7, rel=0.1)
+
+
+def test_retarget_starts_from_the_current_value_and_rate():
+    """A retarget in the middle of a blend keeps the commands C¹: value and
+    rate at the retarget time are those of the running blend."""
+    params = _KneeParams()
+    P1 = Retarget(MakeTargets(params), 0.2, 1.0,
+                  StackedCoefficients(params.a * 1.4, params.b * 0.6))
+    P2 = Retarget(P1, 0.5, 0.6, StackedCoefficients(params.a * 0.8,
+                                                    params.b))
+    z = np.concatenate([np.random.default_rng(1).normal(size=8),
+                        [0.3, 1.1, -2.0, 4.0]])
+    for t in (0.5, 0.5 + 1e-7):
+        ref1 = EvaluateReference(P1, t, z, np.zeros(4))
+        ref2 = EvaluateReference(P2, t, z, np.zeros(4))
+        np.testing.assert_allclose(ref2, ref1, atol=2e-6)
+    # A retarget to what already is the target keeps the running blend.
+    same = Retarget(P2, 0.7, 0.3, StackedCoefficients(params.a * 0.8,
+                                                      params.b))
+    np.testing.assert_array_equal(same, P2)
+    with pytest.raises(ValueError, match="duration"):
+        Retarget(P2, 0.7, -1.0, StackedCoefficients(params.a, params.b))
+    with pytest.raises(ValueError, match="coefficients needs"):
+        Retarget(P2, 0.7, 1.0, np.zeros(3))
+
+
+def test_phase_offsets_are_retargeted_the_shortest_way():
+    params = _KneeParams()
+    # Trot (0, .5, .5, 0) to offsets (0.9, .5, .5, 0): LF goes -0.1, not +0.9.
+    P = Retarget(MakeTargets(params), 0.0, 1.0,
+                 phase_offsets=(0.9, 0.5, 0.5, 0.0))
+    from cpg_drake.cpg.kernel import BlendEnd, TargetsLayout
+    end = BlendEnd(P, TargetsLayout(P).offsets)
+    np.testing.assert_allclose(end, [-0.1, 0.5, 0.5, 0.0])
 
 
 def test_bad_params():
@@ -226,25 +273,22 @@ def test_desired_state_is_position_then_velocity():
 
 
 @pytest.mark.parametrize("t", [0.0, 0.25, 0.5, 0.9, 1.2, 2.0])
-def test_compiled_kernel_matches_the_numpy_reference(t):
-    """The compiled evaluation equals the numpy one, steady and inside
-    coefficient, offset and network blends (with a start rate: a retarget
-    in the middle of a blend)."""
+def test_compiled_kernel_matches_the_numpy_oracle(t):
+    """The compiled evaluation equals the test's numpy oracle, steady and
+    inside coefficient, offset and network blends (with a start rate: a
+    retarget in the middle of a blend)."""
     params = _KneeParams()
-    unit = CpgUnit(params)
-    context = unit.CreateDefaultContext()
     rng = np.random.default_rng(7)
-    context.SetTime(0.2)
-    unit.SetFourierCoefficients(context, params.a * 1.4, params.b * 0.6, 1.0)
-    context.SetTime(0.5)
-    unit.SetFourierCoefficients(context, params.a * 0.8, params.b, 0.6)
-    unit.SetGait(context, GetGait("walk"), network=WALK, transition_s=0.8)
-    runtime = unit._Runtime(context)
+    P = Retarget(MakeTargets(params), 0.2, 1.0,
+                 StackedCoefficients(params.a * 1.4, params.b * 0.6))
+    P = Retarget(P, 0.5, 0.6, StackedCoefficients(params.a * 0.8, params.b))
+    P = Retarget(P, 0.5, 0.8, phase_offsets=GetGait("walk").phase_offsets,
+                 network=PackNetwork(WALK, 1.0))
     for _ in range(5):
         z = np.concatenate([rng.normal(size=8), rng.uniform(-7, 7, 4)])
         reflex = rng.normal(size=4)
         rates, command = np.zeros(12), np.zeros(8)
-        assert EvaluateCpgUnit(t, z, reflex, runtime.packed, rates, command)
-        reference = EvaluateReference(runtime, t, z, reflex)
+        assert EvaluateCpgUnit(t, z, reflex, P, rates, command)
+        reference = EvaluateReference(P, t, z, reflex)
         np.testing.assert_allclose(np.concatenate([rates, command]),
                                    reference, rtol=1e-12, atol=1e-12)

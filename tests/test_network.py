@@ -7,7 +7,7 @@ from cpg_drake.cpg.network import (AppendixBPreset, RecurrentNetwork,
                                    TargetTrajectory)
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 from cpg_drake.cpg.stability import (FloquetMultipliers, MeasureLimitCycle,
-                                 RegulatedFloquetMultipliers)
+                                     RegulatedFloquetMultipliers)
 
 
 def test_derivatives_closed_form_and_tau_is_a_rate():

@@ -14,9 +14,11 @@ from cpg_drake.control.reflexes import (BodyBalanceReflex, CollisionReflex,
 from cpg_drake.robot.model import StandingPose
 from cpg_drake.simulation.run import RunScenario
 from cpg_drake.simulation.scenarios import LoadScenario
-from cpg_drake.control.state_analysis import (BodyBalanceConfig, CollisionConfig,
-                                      ReflexConfig, RpyBalanceConfig,
-                                      RotationRpy, StateAnalysisObserver)
+from cpg_drake.control.reflex_config import (BodyBalanceConfig,
+                                             CollisionConfig, ReflexConfig,
+                                             RpyBalanceConfig)
+from cpg_drake.control.state_analysis import (RotationRpy,
+                                              StateAnalysisObserver)
 
 Q = StandingPose(0.64)          # (4 joint types, 4 legs), knees bent
 

@@ -136,11 +136,14 @@ def test_a_failing_simulation_still_writes_its_metrics(tmp_path,
 
 
 def test_cli_exits_non_zero_when_the_run_fails(tmp_path, monkeypatch):
+    from pydrake.systems.analysis import Simulator
+
     from cpg_drake.simulation import run
 
-    def Boom(*args, **kwargs):
-        raise RuntimeError("SAP solver failed to converge")
-    monkeypatch.setattr(run, "_Advance", Boom)
+    class FailingSimulator(Simulator):
+        def AdvanceTo(self, t):
+            raise RuntimeError("SAP solver failed to converge")
+    monkeypatch.setattr(run, "Simulator", FailingSimulator)
     assert main(["run", "--duration", "0.2", "--out", str(tmp_path)]) == 1
     m = ReadJson(tmp_path / "metrics.json")
     assert m["success"] is False
@@ -150,14 +153,14 @@ def test_cli_exits_non_zero_when_the_run_fails(tmp_path, monkeypatch):
 # --- Reproducibility -------------------------------------------------------
 
 
-def test_same_scenario_and_seed_give_identical_metrics():
+def test_same_scenario_gives_identical_metrics():
     text = "{duration_s: 1.0, terrain: {kind: rock_bars, seed: 3}}"
     a = RunScenario(LoadScenario(scenario_text=text)).metrics
     b = RunScenario(LoadScenario(scenario_text=text)).metrics
     timing = {"wall_time_s", "sim_wall_time_s", "realtime_factor"}
     assert {k: v for k, v in a.items() if k not in timing} == \
         {k: v for k, v in b.items() if k not in timing}
-    assert a["terrain_seed"] == 3 and "seed" in a
+    assert a["terrain_seed"] == 3
 
 
 # --- Writes ----------------------------------------------------------------

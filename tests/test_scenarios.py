@@ -47,8 +47,8 @@ def test_scenario_text_overrides_and_round_trips():
     ("{commands: [{time_s: 99}]}", "commands\\[0\\].time_s"),
     ("{commands: [{time_s: 1, gait: skip}]}", "gait"),
     ("{speed_mps: .nan}", "speed_mps"),
-    ("{cpg: {implementation: fast}}",
-     "cpg.implementation = 'fast'.*'leaf_system' or 'primitives'"),
+    ("{cpg: {implementation: leaf_system}}", "implementation"),  # removed
+    ("{seed: 3}", "seed"),                            # removed: it did nothing
     ("[1, 2", "not valid YAML"),
 ])
 def test_bad_scenarios_are_rejected_with_the_field(text, message):

@@ -52,16 +52,25 @@ def test_build_diagram_lists_systems_ports_and_writes_dot(tmp_path, capsys):
     assert text.lstrip().startswith("digraph") and "cpg_knee" in text
 
 
-def test_build_diagram_png(tmp_path, capsys):
+@pytest.mark.skipif(shutil.which("dot") is None,
+                    reason="Graphviz's dot is not installed")
+def test_build_diagram_png(tmp_path):
     module = _Load("build_diagram")
     png = tmp_path / "quadruped.png"
-    status = module.main(["--scenario", "rock_bars", "--png", str(png)])
-    if shutil.which("dot"):
-        assert status == 0
-        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    else:  # Graphviz is optional: a clear message and status 1.
-        assert status == 1
-        assert "dot" in capsys.readouterr().err
+    assert module.main(["--scenario", "rock_bars", "--png", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_build_diagram_png_without_graphviz_says_how_to_get_it(
+        tmp_path, capsys, monkeypatch):
+    # Graphviz is optional: without its dot program, a clear message and
+    # status 1 (PATH emptied, so dot cannot be found even where it exists).
+    monkeypatch.setenv("PATH", str(tmp_path))
+    module = _Load("build_diagram")
+    png = tmp_path / "quadruped.png"
+    assert module.main(["--scenario", "rock_bars", "--png", str(png)]) == 1
+    assert "apt-get install graphviz" in capsys.readouterr().err
+    assert not png.exists()
 
 
 def test_build_diagram_rejects_unknown_scenario(capsys):
@@ -147,7 +156,7 @@ def test_bench_in_plant_prints_every_unit_kind(capsys):
     assert module.main(["--duration", "0.05", "--repeats", "1"]) == 0
     out = capsys.readouterr().out
     assert "floor (plant replaying)" in out
-    for kind in ("trivial", "cpg_unit", "primitives"):
+    for kind in ("trivial", "cpg_unit"):
         line = next(row for row in out.splitlines()
                     if row.strip().startswith(kind))
         in_loop, alone, ratio = (float(v) for v in line.split()[1:])

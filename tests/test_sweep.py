@@ -3,7 +3,7 @@ isolation (local pool and a real Dask LocalCluster), the results file, the
 summary and heat maps, and a few real (0.3 s) runs.
 
 Most tests inject ``_FakeRun`` (no simulation): it reads the scenario YAML
-and behaves according to the scenario ``seed``.
+and behaves according to the scenario's ``terrain.seed``.
 """
 
 import argparse
@@ -13,6 +13,8 @@ import time
 
 import pytest
 import yaml
+
+from cpg_drake.simulation.scenarios import Scenario
 
 from cpg_drake.studies.sweep.runner import (AddSweepParser, AppendResult, LatestResults,
                              LoadSweep, ParseFieldPath, ParseSweep,
@@ -29,7 +31,7 @@ _CALLS = []
 def _FakeRun(scenario_yaml, run_dir, name):
     """A stand-in for RunScenarioYaml: fast, and it fails on purpose."""
     data = yaml.safe_load(scenario_yaml)
-    seed, speed = data["seed"], data["speed_mps"]
+    seed, speed = data["terrain"]["seed"], data["speed_mps"]
     _CALLS.append((seed, speed))
     if seed == SEED_CRASHES:
         os._exit(1)  # the worker process dies
@@ -86,11 +88,11 @@ def test_shipped_sweeps_parse():
 
 def test_grid_is_the_product_last_field_fastest():
     sweep = _Sweep({"speed_mps": [0.3, 0.5], "cpg.gait": ["trot", "walk"],
-                    "seed": {"linspace": [0, 2, 3]}})
+                    "terrain.seed": {"linspace": [0, 2, 3]}})
     points = sweep.Points()
     assert len(points) == 12
-    assert points[0] == {"speed_mps": 0.3, "cpg.gait": "trot", "seed": 0}
-    assert points[1] == {"speed_mps": 0.3, "cpg.gait": "trot", "seed": 1}
+    assert points[0] == {"speed_mps": 0.3, "cpg.gait": "trot", "terrain.seed": 0}
+    assert points[1] == {"speed_mps": 0.3, "cpg.gait": "trot", "terrain.seed": 1}
     assert points[3]["cpg.gait"] == "walk"
     assert points[6]["speed_mps"] == 0.5
     assert sweep.axes == ["speed_mps", "cpg.gait"]
@@ -102,7 +104,7 @@ def test_random_sampling_is_seeded_and_reproducible():
     fields = {"speed_mps": {"uniform": [0.2, 0.6]},
               "terrain.seed": {"integers": [0, 3]},
               "cpg.gait": {"choice": ["trot", "walk"]},
-              "seed": [1, 2]}                        # a plain list = choice
+              "cpg.step_height_m": [0.06, 0.08]}        # a plain list = choice
     a = _Sweep(fields, mode="random", samples=40, seed=5).Points()
     b = _Sweep(fields, mode="random", samples=40, seed=5).Points()
     c = _Sweep(fields, mode="random", samples=40, seed=6).Points()
@@ -110,7 +112,7 @@ def test_random_sampling_is_seeded_and_reproducible():
     assert all(0.2 <= p["speed_mps"] <= 0.6 for p in a)
     assert {p["terrain.seed"] for p in a} == {0, 1, 2, 3}   # ends included
     assert {p["cpg.gait"] for p in a} == {"trot", "walk"}
-    assert {p["seed"] for p in a} == {1, 2}
+    assert {p["cpg.step_height_m"] for p in a} == {0.06, 0.08}
     # More samples extend the list; the first ones stay.
     assert _Sweep(fields, mode="random", samples=50, seed=5).Points()[:40] \
         == a
@@ -130,11 +132,11 @@ def test_random_sampling_is_seeded_and_reproducible():
     ({"fields": {"speed_mps": {"uniform": [0, 1]}}}, "not allowed in grid"),
     ({"fields": {"speed_mps": {"uniform": [1, 0]}}, "mode": "random",
       "samples": 2}, "lo <= hi"),
-    ({"fields": {"seed": {"integers": [0, 1.5]}}, "mode": "random",
+    ({"fields": {"terrain.seed": {"integers": [0, 1.5]}}, "mode": "random",
       "samples": 2}, "integers hi must be an integer"),
     ({"fields": {"speed_mps": [1]}, "mode": "random"}, "needs samples"),
     ({"fields": {"speed_mps": [1]}, "samples": 3}, "only for mode: random"),
-    ({"fields": {"speed_mps": [1]}, "axes": ["seed"]}, "not a swept field"),
+    ({"fields": {"speed_mps": [1]}, "axes": ["terrain.seed"]}, "not a swept field"),
     ({"fields": {"pushes.0.force_N": [1], "pushes[0].force_N": [2]}},
      "overlap"),
     ({"fields": {"terrain": [{}], "terrain.seed": [1]}}, "overlap"),
@@ -169,7 +171,8 @@ def test_field_paths_parse_and_set():
                                                       "enabled")
     data = {"cpg": {"gait": "trot", "startup_s": 1.5}, "pushes": [{}]}
     SetField(data, "cpg.gait", "walk")
-    SetField(data, "pushes[0].force_N", 100.0)
+    # An unset field is found in the schema.
+    SetField(data, "pushes[0].force_N", 100.0, schema=Scenario)
     SetField(data, "cpg", {"startup_s": 0.5})     # mappings merge
     assert data == {"cpg": {"gait": "walk", "startup_s": 0.5},
                     "pushes": [{"force_N": 100.0}]}
@@ -206,12 +209,12 @@ def test_paths_resolve_against_the_scenario(tmp_path):
         "slow: {speed_mps: 0.2, duration_s: 2.0}\n")
     (tmp_path / "s.yaml").write_text(
         "base_scenario: slow\nbase_scenario_file: mine.yaml\n"
-        "fields: {seed: [1, 2]}\n")
+        "fields: {terrain.seed: [1, 2]}\n")
     runs = LoadSweep(tmp_path / "s.yaml").Runs()
     assert yaml.safe_load(runs[0].scenario_yaml)["speed_mps"] == 0.2
     unknown = ParseSweep({"base_scenario": "no_such_scenario",
-                          "fields": {"seed": [1]}})
-    assert unknown.Points() == [{"seed": 1}]      # parsing needs no scenario
+                          "fields": {"terrain.seed": [1]}})
+    assert unknown.Points() == [{"terrain.seed": 1}]      # parsing needs no scenario
     with pytest.raises(ValueError, match="unknown scenario "
                                          "'no_such_scenario'"):
         unknown.Runs()
@@ -225,14 +228,14 @@ def test_a_bad_value_fails_fast_before_any_run(tmp_path):
         RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun,
                  progress=False)
     with pytest.raises(ValueError, match="overrides: .*duration_s"):
-        RunSweep(_Sweep({"seed": [1]}, overrides={"duration_s": -1}),
+        RunSweep(_Sweep({"terrain.seed": [1]}, overrides={"duration_s": -1}),
                  tmp_path, workers=0, run_fn=_FakeRun, progress=False)
     assert _CALLS == [] and not (tmp_path / "results.jsonl").exists()
     with pytest.raises(ValueError, match="module-level function"):
-        RunSweep(_Sweep({"seed": [1]}), tmp_path, workers=1,
+        RunSweep(_Sweep({"terrain.seed": [1]}), tmp_path, workers=1,
                  run_fn=lambda *args: {}, progress=False)
     with pytest.raises(ValueError, match="not both"):
-        RunSweep(_Sweep({"seed": [1]}), tmp_path, workers=1,
+        RunSweep(_Sweep({"terrain.seed": [1]}), tmp_path, workers=1,
                  scheduler="tcp://127.0.0.1:1", progress=False)
 
 
@@ -242,7 +245,7 @@ def test_a_bad_value_fails_fast_before_any_run(tmp_path):
 def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
                                                               capsys):
     _CALLS.clear()
-    sweep = _Sweep({"speed_mps": [0.3, 0.5], "seed": [0, 1, SEED_RAISES]})
+    sweep = _Sweep({"speed_mps": [0.3, 0.5], "terrain.seed": [0, 1, SEED_RAISES]})
     results = RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun)
     assert "failures=" in capsys.readouterr().err     # the tqdm bar
     assert len(_CALLS) == 6 and len(results) == 6
@@ -250,7 +253,7 @@ def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
     lines = _Lines(tmp_path / "results.jsonl")
     assert len(lines) == 6
     records = [json.loads(line) for line in lines]     # strict JSON lines
-    by_point = {(r["point"]["speed_mps"], r["point"]["seed"]): r
+    by_point = {(r["point"]["speed_mps"], r["point"]["terrain.seed"]): r
                 for r in records}
     failed = by_point[(0.3, SEED_RAISES)]
     assert failed["status"] == "failed" and not failed["success"]
@@ -279,7 +282,7 @@ def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
     # A bigger sweep in the same directory runs only the new points.
     _CALLS.clear()
     bigger = _Sweep({"speed_mps": [0.3, 0.5, 0.4],
-                     "seed": [0, 1, SEED_RAISES]})
+                     "terrain.seed": [0, 1, SEED_RAISES]})
     RunSweep(bigger, tmp_path, workers=0, run_fn=_FakeRun, progress=False)
     assert sorted(_CALLS) == [(0, 0.4), (1, 0.4), (SEED_RAISES, 0.4)]
 
@@ -298,7 +301,7 @@ def test_results_file_tolerates_a_truncated_last_line(tmp_path):
 
     # A sweep into that directory cuts the partial line before appending.
     _CALLS.clear()
-    sweep = _Sweep({"seed": [0, 2]})
+    sweep = _Sweep({"terrain.seed": [0, 2]})
     with pytest.warns(UserWarning, match="cutting off a truncated"):
         RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun,
                  progress=False)
@@ -311,13 +314,13 @@ def test_results_file_tolerates_a_truncated_last_line(tmp_path):
 # The local process pool: failures, crashes and timeouts are isolated.
 
 def test_local_pool_records_failures_crashes_and_timeouts(tmp_path):
-    sweep = _Sweep({"seed": [0, SEED_CRASHES, 2, SEED_RAISES, SEED_HANGS, 4,
+    sweep = _Sweep({"terrain.seed": [0, SEED_CRASHES, 2, SEED_RAISES, SEED_HANGS, 4,
                              6]}, timeout_s=3.0)
     start = time.perf_counter()
     results = RunSweep(sweep, tmp_path, workers=2, run_fn=_FakeRun,
                        progress=False)
     assert time.perf_counter() - start < 30
-    by_seed = {r["point"]["seed"]: r for r in results}
+    by_seed = {r["point"]["terrain.seed"]: r for r in results}
     assert len(by_seed) == 7
     crashed = by_seed[SEED_CRASHES]
     assert crashed["status"] == "crashed" and not crashed["success"]
@@ -345,7 +348,7 @@ def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch):
     monkeypatch.setattr(sweep_module, "_WorkerMain", _DieAtStart)
     with pytest.raises(WorkerStartError, match="failed to start .*exit code "
                                                "3"):
-        RunSweep(_Sweep({"seed": [0, 2]}), tmp_path, workers=1,
+        RunSweep(_Sweep({"terrain.seed": [0, 2]}), tmp_path, workers=1,
                  run_fn=_FakeRun, progress=False)
     assert not (tmp_path / "results.jsonl").exists()
 
@@ -359,7 +362,7 @@ def _DieAtStart(conn, log_path):
 
 def test_summary_and_heat_maps(tmp_path):
     sweep = _Sweep({"speed_mps": [0.3, 0.4, 0.5, 0.6],
-                    "seed": [0, 1, 2, SEED_RAISES],
+                    "terrain.seed": [0, 1, 2, SEED_RAISES],
                     "cpg.step_height_m": [0.06, 0.08]})
     results = RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun,
                        progress=False)
@@ -368,7 +371,7 @@ def test_summary_and_heat_maps(tmp_path):
     # Completed: 24 (the 8 seed-7 runs failed); successes: speed < 0.45 (12)
     # plus even seeds at 0.5 and 0.6 (8).
     assert "success rate: 83.3% (20/24 completed runs)" in summary
-    assert "## `seed` (rows) × `speed_mps` (columns)" in summary
+    assert "## `terrain.seed` (rows) × `speed_mps` (columns)" in summary
     assert "| **1** | 100% (2/2) | 100% (2/2) | 0% (0/2) | 0% (0/2) |" in \
         summary
     assert "| **7** | n/a +2 err | n/a +2 err |" in summary
@@ -377,18 +380,18 @@ def test_summary_and_heat_maps(tmp_path):
     assert "fell: tilted # deg at t = # s" in summary
     stats = json.loads((tmp_path / "summary.json").read_text())
     assert stats["overall"]["successes"] == 20
-    assert stats["per_field"]["seed"]["7"]["errors"] == 8
+    assert stats["per_field"]["terrain.seed"]["7"]["errors"] == 8
     names = sorted(p.name for p in tmp_path.glob("heatmap*.png"))
     assert names == ["heatmap.png",
-                     "heatmap_seed_vs_cpg_step_height_m.png",
-                     "heatmap_speed_mps_vs_cpg_step_height_m.png"]
+                     "heatmap_speed_mps_vs_cpg_step_height_m.png",
+                     "heatmap_terrain_seed_vs_cpg_step_height_m.png"]
     for name in names:
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert (tmp_path / name).stat().st_size > 10_000
 
     # Random uniform values are binned; summaries also work from the file.
     random_sweep = _Sweep({"speed_mps": {"uniform": [0.2, 0.6]},
-                           "seed": {"integers": [0, 3]}},
+                           "terrain.seed": {"integers": [0, 3]}},
                           mode="random", samples=30, seed=1)
     out = tmp_path / "random"
     RunSweep(random_sweep, out, workers=0, run_fn=_FakeRun, progress=False,
@@ -448,7 +451,7 @@ def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
 def test_dask_local_cluster_runs_records_failures_and_crashes(tmp_path):
     dask = pytest.importorskip("dask")
     distributed = pytest.importorskip("distributed")
-    sweep = _Sweep({"seed": [0, 1, SEED_RAISES, SEED_CRASHES, 2, 4]})
+    sweep = _Sweep({"terrain.seed": [0, 1, SEED_RAISES, SEED_CRASHES, 2, 4]})
     # One try per task, one task per worker at a time: the crash is the
     # crashing run's alone.
     with dask.config.set({"distributed.scheduler.allowed-failures": 0,
@@ -459,7 +462,7 @@ def test_dask_local_cluster_runs_records_failures_and_crashes(tmp_path):
             results = RunSweep(sweep, tmp_path,
                                scheduler=cluster.scheduler_address,
                                run_fn=_FakeRun, progress=False)
-    by_seed = {r["point"]["seed"]: r for r in results}
+    by_seed = {r["point"]["terrain.seed"]: r for r in results}
     assert len(by_seed) == 6
     assert by_seed[SEED_RAISES]["status"] == "failed"
     assert by_seed[SEED_CRASHES]["status"] == "crashed"
@@ -477,7 +480,7 @@ def test_dask_bad_scheduler_address_is_a_value_error(tmp_path):
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), \
             pytest.raises(ValueError, match="cannot connect to the Dask "
                                          "scheduler"):
-        RunSweep(_Sweep({"seed": [0]}), tmp_path,
+        RunSweep(_Sweep({"terrain.seed": [0]}), tmp_path,
                  scheduler="tcp://127.0.0.1:9", run_fn=_FakeRun,
                  progress=False)
 
@@ -486,18 +489,18 @@ def test_dask_bad_scheduler_address_is_a_value_error(tmp_path):
 # A sweep that dies keeps what finished.
 
 def _InterruptAtSeed5(scenario_yaml, run_dir, name):
-    if yaml.safe_load(scenario_yaml)["seed"] == 5:
+    if yaml.safe_load(scenario_yaml)["terrain"]["seed"] == 5:
         raise KeyboardInterrupt  # as ^C in the middle of the sweep
     return _FakeRun(scenario_yaml, run_dir, name)
 
 
 def test_an_interrupted_sweep_keeps_finished_runs_and_resumes(tmp_path):
     _CALLS.clear()
-    sweep = _Sweep({"seed": [0, 2, 5, 4, 6]})
+    sweep = _Sweep({"terrain.seed": [0, 2, 5, 4, 6]})
     with pytest.raises(KeyboardInterrupt):
         RunSweep(sweep, tmp_path, workers=0, run_fn=_InterruptAtSeed5,
                  progress=False)
-    assert [json.loads(line)["point"]["seed"]
+    assert [json.loads(line)["point"]["terrain.seed"]
             for line in _Lines(tmp_path / "results.jsonl")] == [0, 2]
     assert "runs recorded: 2 of 5 (3 not run yet)" in \
         (tmp_path / "summary.md").read_text()
@@ -505,4 +508,4 @@ def test_an_interrupted_sweep_keeps_finished_runs_and_resumes(tmp_path):
     results = RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun,
                        progress=False)
     assert [seed for seed, _ in _CALLS] == [5, 4, 6]
-    assert [r["point"]["seed"] for r in results] == [0, 2, 5, 4, 6]
+    assert [r["point"]["terrain.seed"] for r in results] == [0, 2, 5, 4, 6]

@@ -141,8 +141,8 @@ def test_rock_bars_seed():
 
 
 @pytest.mark.parametrize("fields, match", [
-    (dict(kind="moon"), r"kind must be one of \('flat', 'slope', "
-                        r"'rock_bars'\)"),
+    (dict(kind="moon"), r"terrain.kind = 'moon' is out of range: one of "
+                        r"'flat', 'slope', 'rock_bars'"),
     (dict(friction=0.0), "friction"),
     (dict(friction=-0.7), "friction"),
     (dict(kind="slope", slope_angle_deg=0.0), "slope_angle_deg"),

@@ -5,8 +5,9 @@ import pytest
 
 from cpg_drake.cli import main
 from cpg_drake.simulation.run import RunScenario
-from cpg_drake.simulation.scenarios import (CriteriaConfig, LoadScenario, ScenarioNames,
-                                 WithFields)
+from cpg_drake.simulation.metrics import CriteriaConfig
+from cpg_drake.simulation.scenarios import (LoadScenario, ScenarioNames,
+                                            WithFields)
 
 
 def _Short(name, duration, change_at=None):
@@ -46,23 +47,6 @@ def test_short_flat_trot_makes_progress_without_falling(tmp_path):
     total_fz = logs["foot_forces"][2::3].sum(axis=0)
     assert np.mean(total_fz[logs["t"] > 1.0]) == pytest.approx(150 * 9.81,
                                                                rel=0.1)
-
-
-def test_primitives_implementation_walks_the_same_closed_loop():
-    """The closed loop (plant, reflexes) with PrimitivesCpgUnit gives the
-    default CpgUnit's commands to rounding, at a speed where no |a_1|
-    crosses the reflex-gain floor during the start-up ramp (at 1 m/s the
-    hip-pitch and ankle ones do, and the two differ: see
-    cpg_unit_primitives)."""
-    logs = {}
-    for implementation in ("leaf_system", "primitives"):
-        s = _Short("flat_trot_slow", 0.4)
-        s.cpg.implementation = implementation
-        result = RunScenario(s)
-        assert result.metrics["failure_reason"] is None
-        logs[implementation] = result.logs["joint_command"]
-    np.testing.assert_allclose(logs["primitives"], logs["leaf_system"],
-                               rtol=0.0, atol=1e-10)
 
 
 @pytest.mark.parametrize("name", ScenarioNames())
@@ -111,7 +95,9 @@ def test_run_time_gait_change_is_continuous():
     s = WithFields(_Short("gait_change", 4.0, change_at=1.5), _NO_REFLEXES)
     s.output.log_period_s = 0.002
     result = RunScenario(s)
-    assert result.built.controller.gait == "walk"
+    commander = result.built.commander
+    assert commander.Gait(commander.GetMyContextFromRoot(
+        result.simulator.get_context())) == "walk"
     t, unexplained = _UnexplainedCommandSteps(result.logs)
     steady = unexplained[(t > 1.0) & (t < 1.5)].max()
     assert unexplained[t > 1.5].max() < max(2 * steady, 1e-3)

@@ -18,9 +18,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from cpg_drake.cpg.gaits import NUM_LEGS
-from cpg_drake.control.state_analysis import (BodyBalanceConfig, CollisionConfig,
-                                      InitialAnalysis, RpyBalanceConfig,
-                                      StateAnalysis)
+from cpg_drake.control.reflex_config import (BodyBalanceConfig,
+                                             CollisionConfig,
+                                             RpyBalanceConfig)
+from cpg_drake.control.state_analysis import InitialAnalysis, StateAnalysis
 
 
 def CapSpeed(v, max_speed):

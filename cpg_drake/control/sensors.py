@@ -15,7 +15,7 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from cpg_drake.cpg.gaits import NUM_LEGS
 from cpg_drake.robot.model import QuadrupedIndices
@@ -145,63 +145,3 @@ class FootContactSensor(LeafSystem):
                 elif body == self._body:
                     f[-1] += np.linalg.norm(force)
         value.set_value(f)
-
-
-class FallDetector(LeafSystem):
-    """Ends the simulation when the robot falls or its state goes bad.
-
-    A periodic publish event (``check_period_s``) checks the body height
-    above the terrain, the roll and pitch, contact of the body with
-    anything, and non-finite values; on a fall it returns "reached
-    termination", which stops ``Simulator.AdvanceTo``, and keeps the reason
-    in ``reason`` (Python calls at the check rate only, not every step).
-
-    .. pydrake_system::
-
-        name: FallDetector
-        input_ports:
-        - body_pose_rpy
-        - body_contact
-
-    Ports:
-        body_pose_rpy (6): p_WB and roll, pitch, yaw.
-        body_contact (1): force on the body link (N).
-    """
-
-    def __init__(self, terrain, config):
-        super().__init__()
-        self._terrain = terrain
-        self._config = config
-        self._pose_port = self.DeclareVectorInputPort("body_pose_rpy", 6)
-        self._contact_port = self.DeclareVectorInputPort("body_contact", 1)
-        self.DeclarePeriodicPublishEvent(config.check_period_s, 0.0,
-                                         self._Check)
-        self.reason = None
-
-    def Reason(self, pose, touch, t):
-        """Why the robot counts as fallen (None if it has not)."""
-        c = self._config
-        x, y, z, roll, pitch = (float(v) for v in pose[:5])
-        if not (math.isfinite(x + y + z + roll + pitch + float(pose[5])) and
-                math.isfinite(touch)):
-            return f"non-finite body state at t = {t:.3f} s"
-        height = z - self._terrain.HeightAtPoint(x, y)
-        tilt = math.degrees(max(abs(roll), abs(pitch)))
-        if height < c.min_body_height_m:
-            return (f"fell: body {height:.2f} m above the terrain at "
-                    f"t = {t:.2f} s (limit {c.min_body_height_m} m)")
-        if tilt > c.max_tilt_deg:
-            return (f"fell: tilted {tilt:.0f} deg at t = {t:.2f} s (limit "
-                    f"{c.max_tilt_deg} deg)")
-        if touch > 1.0:
-            return f"fell: the body touched the terrain at t = {t:.2f} s"
-        return None
-
-    def _Check(self, context):
-        reason = self.Reason(self._pose_port.Eval(context),
-                             float(self._contact_port.Eval(context)[0]),
-                             context.get_time())
-        if reason is None:
-            return EventStatus.Succeeded()
-        self.reason = reason
-        return EventStatus.ReachedTermination(self, reason)

@@ -1,9 +1,10 @@
 """The walking supervisor (beyond the paper): holds the walking line and the
-commanded speed by choosing the CPG's k vector.
+commanded speed by adjusting the CPG's k vector.
 
-It runs between simulator steps, as a high-level planner would: every
-``update_period_s`` it reads the body pose and velocity from the sensor
-group and asks the ``CpgController`` for
+A Drake system with a periodic update, as a high-level planner runs at its
+own rate: every ``update_period_s`` it reads the body pose and velocity
+from the sensor group and the commanded speed, and outputs a stride
+adjustment for the ``CpgCommander``:
 
 * a speed difference between the sides (heading): ψ_d = clip(-k_y (y - y0),
   ±ψ_max), ω = k_ψ (ψ_d - ψ), Δv = ω w;
@@ -11,14 +12,21 @@ group and asks the ``CpgController`` for
   slip and the body walks slower than its stride; a PI loop on the measured
   forward speed adds up to ``max_boost_mps``.
 
-Both choose coefficients from the k-library (the paper's k vector, per leg)
-and the CpgUnits blend to them, so the joint commands stay continuous.
+The commander chooses the coefficients from the k-library (the paper's k
+vector, per leg) and the CpgUnits blend to them, so the joint commands stay
+continuous. The supervisor's state (the adjustment it last asked for, the
+speed filter and the integrator) is discrete state, changed only by its
+update.
 """
 
 import dataclasses
 import math
 
 import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from cpg_drake.control.commands import GaitName
+from cpg_drake.validation import Join, RequireNumber
 
 
 @dataclasses.dataclass
@@ -44,6 +52,14 @@ class HeadingConfig:
     update_period_s: float = 0.1
     transition_s: float = 0.2
 
+    def Validate(self, prefix: str = "heading") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        for name in ("heading_gain_per_s", "line_gain_per_m",
+                     "max_heading_deg", "max_speed_difference_mps",
+                     "foot_spacing_m", "update_period_s"):
+            RequireNumber(getattr(self, name), Join(prefix, name), gt=0)
+        RequireNumber(self.transition_s, Join(prefix, "transition_s"), ge=0)
+
 
 @dataclasses.dataclass
 class SpeedControlConfig:
@@ -58,91 +74,152 @@ class SpeedControlConfig:
     max_boost_mps: float = 0.3
     filter_s: float = 0.5
 
+    def Validate(self, prefix: str = "speed_control") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        for name in ("kp", "ki_per_s", "max_boost_mps", "filter_s"):
+            RequireNumber(getattr(self, name), Join(prefix, name), ge=0)
 
-class WalkingSupervisor:
-    """Heading and speed loops on the CPG's k vector."""
+
+# A new adjustment is sent only when it moves by more than these (m/s):
+# each one retargets the CPG units.
+DIFFERENCE_CHANGE_MPS = 1e-3
+BOOST_CHANGE_MPS = 5e-3
+
+
+def SpeedDifference(config: HeadingConfig, y0: float, y: float,
+                    yaw: float) -> float:
+    """Right-minus-left leg speed (m/s) for the lateral offset y from the
+    line y = y0 and the heading yaw (rad)."""
+    c = config
+    limit = math.radians(c.max_heading_deg)
+    desired = float(np.clip(-c.line_gain_per_m * (y - y0), -limit, limit))
+    error = (desired - yaw + math.pi) % (2 * math.pi) - math.pi
+    omega = c.heading_gain_per_s * error
+    return float(np.clip(omega * c.foot_spacing_m,
+                         -c.max_speed_difference_mps,
+                         c.max_speed_difference_mps))
+
+
+def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
+               forward_speed: float, commanded: float):
+    """The PI speed boost (m/s) at time t, and the new filter state.
+
+    ``filters`` is [integral, speed estimate, has estimate, last t].
+    """
+    c = config
+    integral, estimate, has_estimate, last_t = (float(v) for v in filters)
+    dt = 0.0 if not has_estimate else t - last_t
+    if not has_estimate:
+        estimate = forward_speed
+    else:
+        a = dt / (dt + c.filter_s)
+        estimate += a * (forward_speed - estimate)
+    error = commanded - estimate
+    integral += error * dt
+    # Anti-windup: the integral alone never asks for more than the cap.
+    cap = c.max_boost_mps / max(c.ki_per_s, 1e-9)
+    integral = float(np.clip(integral, -cap, cap))
+    boost = float(np.clip(c.kp * error + c.ki_per_s * integral, 0.0,
+                          c.max_boost_mps))
+    return boost, np.array([integral, estimate, 1.0, t])
+
+
+class WalkingSupervisor(LeafSystem):
+    """Heading and speed loops on the CPG's k vector (see the module).
+
+    .. pydrake_system::
+
+        name: WalkingSupervisor
+        input_ports:
+        - body_pose_rpy
+        - body_velocity
+        - command
+        output_ports:
+        - stride_adjustment
+
+    Ports:
+        body_pose_rpy (6): p_WB and roll, pitch, yaw.
+        body_velocity (6): v_WB and ω_WB in W.
+        command (2): [gait index, commanded speed (m/s)]
+            (``CommandSource``).
+        stride_adjustment (2): [speed boost, right-minus-left speed
+            difference] (m/s), what the ``CpgCommander`` adds to the
+            commanded speed per side.
+
+    It starts acting at ``start_s`` (after the start-up speed ramp).
+    """
 
     def __init__(self, heading: HeadingConfig, speed: SpeedControlConfig,
-                 built, y0: float = 0.0, start_s: float = 0.0):
+                 speed_ranges: dict, y0: float = 0.0, start_s: float = 0.0):
+        """
+        Args:
+            speed_ranges: gait name -> the (lo, hi) speed range of its
+                k-library: the boost stays inside it.
+            y0: The walking line y = y0 (W).
+        """
+        super().__init__()
         self._heading = heading
         self._speed = speed
-        self._built = built
+        self._ranges = {g: (float(lo), float(hi))
+                        for g, (lo, hi) in speed_ranges.items()}
         self._y0 = float(y0)
         self._start_s = float(start_s)
-        sensor = built.diagram.GetSubsystemByName("body_state_sensor")
-        self._sensor = sensor
-        self._pose_port = sensor.GetOutputPort("body_pose_rpy")
-        self._velocity_port = sensor.GetOutputPort("body_velocity")
-        self.speed_difference = 0.0
-        self.boost = 0.0
-        self._integral = 0.0
-        self._speed_estimate = None
-        self._last_t = None
+        self._pose_port = self.DeclareVectorInputPort("body_pose_rpy", 6)
+        self._velocity_port = self.DeclareVectorInputPort("body_velocity", 6)
+        self._command_port = self.DeclareVectorInputPort("command", 2)
+        self._adjustment = self.DeclareDiscreteState(BasicVector([0.0, 0.0]))
+        self._filters = self.DeclareDiscreteState(
+            BasicVector([0.0, 0.0, 0.0, 0.0]))
+        self._adjustment_port = self.DeclareStateOutputPort(
+            "stride_adjustment", self._adjustment)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=heading.update_period_s,
+            offset_sec=heading.update_period_s, update=self._Update)
+
+    def get_stride_adjustment_output_port(self):
+        return self._adjustment_port
 
     @property
     def period(self) -> float:
         return self._heading.update_period_s
 
-    @property
-    def enabled(self) -> bool:
-        return self._heading.enabled or self._speed.enabled
-
-    def SpeedDifference(self, y: float, yaw: float) -> float:
-        """Right-minus-left leg speed (m/s) for the lateral offset y and
-        heading yaw (rad)."""
-        c = self._heading
-        limit = math.radians(c.max_heading_deg)
-        desired = float(np.clip(-c.line_gain_per_m * (y - self._y0), -limit,
-                                limit))
-        error = (desired - yaw + math.pi) % (2 * math.pi) - math.pi
-        omega = c.heading_gain_per_s * error
-        return float(np.clip(omega * c.foot_spacing_m,
-                             -c.max_speed_difference_mps,
-                             c.max_speed_difference_mps))
-
-    def Boost(self, t: float, forward_speed: float, commanded: float):
-        """The PI speed boost (m/s) at time t."""
-        c = self._speed
-        dt = 0.0 if self._last_t is None else t - self._last_t
-        self._last_t = t
-        if self._speed_estimate is None:
-            self._speed_estimate = forward_speed
-        else:
-            a = dt / (dt + c.filter_s)
-            self._speed_estimate += a * (forward_speed - self._speed_estimate)
-        error = commanded - self._speed_estimate
-        self._integral += error * dt
-        # Anti-windup: the integral alone never asks for more than the cap.
-        cap = c.max_boost_mps / max(c.ki_per_s, 1e-9)
-        self._integral = float(np.clip(self._integral, -cap, cap))
-        return float(np.clip(c.kp * error + c.ki_per_s * self._integral,
-                             0.0, c.max_boost_mps))
-
-    def Update(self, root_context) -> None:
-        """One tick: reads the body state and retargets the CPG's k."""
-        context = self._sensor.GetMyContextFromRoot(root_context)
-        pose = self._pose_port.Eval(context)
-        velocity = self._velocity_port.Eval(context)
-        if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(velocity))):
-            return
-        controller = self._built.controller
-        t = root_context.get_time()
-        if t < self._start_s:
-            return  # the start-up speed ramp is still blending
-        dv = (self.SpeedDifference(float(pose[1]), float(pose[5]))
+    def Adjustment(self, t: float, pose, velocity, command, adjustment,
+                   filters):
+        """One tick (pure): the new [boost, difference] and filter state,
+        from the previous ones."""
+        adjustment = np.array(adjustment, dtype=float)
+        filters = np.array(filters, dtype=float)
+        if not (np.all(np.isfinite(pose)) and
+                np.all(np.isfinite(velocity))) or t < self._start_s:
+            return adjustment, filters
+        gait, commanded = GaitName(command[0]), float(command[1])
+        boost, difference = adjustment
+        dv = (SpeedDifference(self._heading, self._y0, float(pose[1]),
+                              float(pose[5]))
               if self._heading.enabled else 0.0)
-        boost = self.boost
+        new_boost = boost
         if self._speed.enabled:
             yaw = float(pose[5])
             forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
-            boost = self.Boost(t, float(forward), controller.command_mps)
+            new_boost, filters = SpeedBoost(self._speed, filters, t,
+                                            float(forward), commanded)
         # Heading first: keep the boost within the library's range with
         # room for the side difference, or both sides would clip.
-        _, top = controller.Library(controller.gait).speed_range
-        boost = min(boost, max(0.0, top - controller.command_mps -
-                               0.5 * abs(dv)))
-        if abs(dv - self.speed_difference) > 1e-3 or \
-                abs(boost - self.boost) > 5e-3:
-            self.speed_difference, self.boost = dv, boost
-            controller.SetStride(root_context, controller.command_mps + boost,
-                                 dv, self._heading.transition_s)
+        _, top = self._ranges[gait]
+        new_boost = min(new_boost, max(0.0, top - commanded - 0.5 * abs(dv)))
+        if abs(dv - difference) > DIFFERENCE_CHANGE_MPS or \
+                abs(new_boost - boost) > BOOST_CHANGE_MPS:
+            adjustment = np.array([new_boost, dv])
+        return adjustment, filters
+
+    def _Update(self, context, state):
+        adjustment, filters = self.Adjustment(
+            context.get_time(), self._pose_port.Eval(context),
+            self._velocity_port.Eval(context),
+            self._command_port.Eval(context),
+            context.get_discrete_state(self._adjustment).get_value(),
+            context.get_discrete_state(self._filters).get_value())
+        state.get_mutable_discrete_state(self._adjustment).SetFromVector(
+            adjustment)
+        state.get_mutable_discrete_state(self._filters).SetFromVector(
+            filters)

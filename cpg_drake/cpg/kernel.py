@@ -1,24 +1,28 @@
-"""The CpgUnit's per-step arithmetic, compiled with numba.
+"""The CpgUnit's per-step arithmetic, compiled with numba: the library's one
+implementation of Eqs. 3-5 and of the C¹ blend of run-time changes.
 
 A unit's evaluation is a few hundred floating-point operations on arrays of
 4 to 64 numbers. Written with numpy it costs about 40 numpy calls, ~1 µs
 each whatever the array size, which made the four units most of the
 controller's cost at 1 kHz. Compiled, the same arithmetic takes well under
 a microsecond, and what remains is Drake's own cost of calling a Python
-LeafSystem. The numpy form stays as the reference (``EvaluateReference``
-in ``cpg_unit``); the tests hold the two to 1e-12.
+LeafSystem. The tests hold it to an independent numpy oracle at 1e-12.
 
-Everything the kernel reads is in one flat float64 vector (``PackRuntime``)
-so that a call unboxes one array, not twenty:
+Everything the kernel reads is one flat float64 vector, the unit's
+*targets* (``PackTargets``; built from ``CpgParams`` by
+``cpg_drake.cpg.params``), so that a call unboxes one array, not twenty:
 
     [N, c, floor, s_1..s_4,
      blend(coefficients: a then b, (2, 4, N+1) flattened),
      blend(leg offsets, 4),
      blend(network: W (64), α (8), τ-rates (8), ω)]
 
-with blend(v) = [t0, duration, has_start_rate, start, end, start_rate].
+with blend(v) = [t0, duration, has_start_rate, start, end, start_rate]: the
+cubic Hermite that leaves ``start`` at ``start_rate`` at t0 and arrives at
+``end`` at rest at t0 + duration (``_BlendAt``).
 """
 
+import collections
 import math
 
 import numba
@@ -44,20 +48,76 @@ def PackBlend(t0, duration, start, end, start_rate) -> np.ndarray:
         np.zeros_like(start) if start_rate is None else np.ravel(start_rate)])
 
 
-def PackRuntime(num_harmonics, regulation_gain, reflex_gain_floor, signs,
+def PackTargets(num_harmonics, regulation_gain, reflex_gain_floor, signs,
                 coefficients, offsets, network) -> np.ndarray:
-    """The kernel's parameter vector; each blend is (t0, duration, start,
+    """The kernel's targets vector; each blend is (t0, duration, start,
     end, start_rate or None)."""
     packed = np.concatenate([
         [float(num_harmonics), float(regulation_gain),
          float(reflex_gain_floor)], np.asarray(signs, dtype=float),
         PackBlend(*coefficients), PackBlend(*offsets), PackBlend(*network)])
-    expected = (HEADER_SIZE + 3 + 3 * CoefficientSize(num_harmonics) +
-                3 + 3 * NUM_LEGS + 3 + 3 * NETWORK_SIZE)
+    expected = TargetsSize(num_harmonics)
     if packed.size != expected:
-        raise ValueError(f"packed CPG runtime has {packed.size} numbers, "
+        raise ValueError(f"CPG targets vector has {packed.size} numbers, "
                          f"expected {expected}")
     return packed
+
+
+def TargetsSize(num_harmonics: int) -> int:
+    """Length of a unit's targets vector."""
+    return (HEADER_SIZE + 3 + 3 * CoefficientSize(num_harmonics) +
+            3 + 3 * NUM_LEGS + 3 + 3 * NETWORK_SIZE)
+
+
+BlendBlock = collections.namedtuple("BlendBlock", "name offset size")
+Layout = collections.namedtuple("Layout", "coefficients offsets network")
+
+
+def TargetsLayout(targets) -> Layout:
+    """Where the three blends sit in a targets vector."""
+    n = int(targets[0])
+    nc = CoefficientSize(n)
+    o_c = HEADER_SIZE
+    o_f = o_c + 3 + 3 * nc
+    o_n = o_f + 3 + 3 * NUM_LEGS
+    if len(targets) != TargetsSize(n):
+        raise ValueError(f"CPG targets vector has {len(targets)} numbers, "
+                         f"expected {TargetsSize(n)} for N = {n}")
+    return Layout(BlendBlock("coefficients", o_c, nc),
+                  BlendBlock("phase_offsets", o_f, NUM_LEGS),
+                  BlendBlock("network", o_n, NETWORK_SIZE))
+
+
+def TargetsHeader(targets) -> tuple:
+    """(N, c, floor, signs) of a targets vector."""
+    return (int(targets[0]), float(targets[1]), float(targets[2]),
+            np.array(targets[3:HEADER_SIZE], dtype=float))
+
+
+def BlendAt(targets, block: BlendBlock, t: float):
+    """(value, rate, moving) of one blend of ``targets`` at time t; moving
+    is False once the blend rests at its end."""
+    value = np.empty(block.size)
+    rate = np.empty(block.size)
+    moving = _BlendAt(np.asarray(targets, dtype=float), block.offset,
+                      block.size, float(t), value, rate)
+    return value, rate, bool(moving)
+
+
+def BlendEnd(targets, block: BlendBlock) -> np.ndarray:
+    """The end value a blend is heading to."""
+    s = block.offset + 3
+    return np.array(targets[s + block.size:s + 2 * block.size], dtype=float)
+
+
+def BlendFields(targets, block: BlendBlock) -> tuple:
+    """(t0, duration, start, end, start_rate or None) of one blend."""
+    o, n = block.offset, block.size
+    s = o + 3
+    return (float(targets[o]), float(targets[o + 1]),
+            np.array(targets[s:s + n]), np.array(targets[s + n:s + 2 * n]),
+            np.array(targets[s + 2 * n:s + 3 * n]) if targets[o + 2] != 0.0
+            else None)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -105,7 +165,7 @@ def EvaluateCpgUnit(t, z, reflex, P, rates, command):
         t: Time (s).
         z: State [x (8); ψ (4)].
         reflex: Reflex joint velocity per leg (4,).
-        P: ``PackRuntime`` vector.
+        P: The targets vector (``PackTargets``).
         rates: Output, [ẋ (8); ψ̇ (4)].
         command: Output, [θ (4); θ̇ (4)].
 
@@ -137,7 +197,8 @@ def EvaluateCpgUnit(t, z, reflex, P, rates, command):
     nn = NUM_NEURONS * NUM_NEURONS
     omega = net[NETWORK_SIZE - 1]
     x = z[:NUM_NEURONS]
-    # Eq. 3 with the Eq. 5 regulation and the reflex on neurons 1..4.
+    # Eq. 3 with the Eq. 5 regulation r_i = c (cos φ_1i - x_i) and the
+    # reflex on neurons 1..4.
     for j in range(NUM_NEURONS):
         s = 0.0
         for k in range(NUM_NEURONS):
@@ -173,6 +234,8 @@ def EvaluateCpgUnit(t, z, reflex, P, rates, command):
             theta_dot += B * nOmega * c - A * nOmega * sn
             if coef_moving:
                 extra += dcoef[i * m + n] * c + dcoef[b0 + i * m + n] * sn
+        # Eq. 4, θ_i = a_1 x_i + F_i, written θ_i = a_0 + Σ_n (a_n c_ni +
+        # b_n s_ni) + κ_i (x_i - c_1i): equal for κ_i = a_1i.
         dev = x[i] - c1
         theta += kappa * dev
         theta_dot += kappa * (rates[i] + Omega * s1)
@@ -197,7 +260,7 @@ def WarmUp() -> None:
     if _WARM:
         return
     n = 1
-    packed = PackRuntime(
+    packed = PackTargets(
         n, 1.0, 0.1, np.ones(NUM_LEGS),
         (0.0, 0.0, np.zeros(CoefficientSize(n)), np.zeros(CoefficientSize(n)),
          None), (0.0, 0.0, np.zeros(NUM_LEGS), np.zeros(NUM_LEGS), None),

@@ -12,7 +12,6 @@ about 2000 into neuron 1 at t = 2 s, a constant -20 into neuron 2, a ramp of
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -21,7 +20,8 @@ from pydrake.systems.primitives import (LogVectorOutput, MatrixGain,
                                         TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.cpg.unit import CpgParams, CpgUnit, NeuronGains
+from cpg_drake.cpg.params import CpgParams, NeuronGains
+from cpg_drake.cpg.unit import CpgUnit
 from cpg_drake.cpg.fourier import FourierSeries
 from cpg_drake.cpg.gaits import NUM_LEGS
 

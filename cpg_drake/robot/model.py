@@ -43,6 +43,7 @@ from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
 from cpg_drake.robot.kinematics import (DEFAULT_LEG_GEOMETRY, InverseKinematics,
                                   LegGeometry)
 from cpg_drake.resources import ModelsDir
+from cpg_drake.validation import Join, Require, RequireNumber
 
 # CPG unit k drives joint JOINT_TYPES[k] of all four legs.
 JOINT_TYPES = ("hip_roll", "hip_pitch", "knee", "ankle")
@@ -172,32 +173,25 @@ class RobotConfig:
         compression, since positive slider q compresses the spring."""
         return -self.slider_preload / self.slider_stiffness
 
-    def Validate(self) -> None:
-        """Raises ValueError naming the first bad field."""
+    def Validate(self, prefix: str = "robot") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
         for joint_type in JOINT_TYPES:
             gains = getattr(self, joint_type)
-            if not isinstance(gains, PdGains):
-                raise ValueError(f"RobotConfig.{joint_type} must be PdGains, "
-                                 f"got {gains!r}")
-            if not (np.isfinite(gains.kp) and gains.kp > 0):
-                raise ValueError(f"RobotConfig.{joint_type}.kp must be > 0, "
-                                 f"got {gains.kp!r}")
-            if not (np.isfinite(gains.kd) and gains.kd >= 0):
-                raise ValueError(f"RobotConfig.{joint_type}.kd must be >= 0, "
-                                 f"got {gains.kd!r}")
-        checks = (("slider_stiffness", lambda v: v > 0, "> 0"),
-                  ("slider_damping", lambda v: v >= 0, ">= 0"),
-                  ("slider_preload", lambda v: v >= 0, ">= 0"),
-                  ("friction", lambda v: v > 0, "> 0"))
-        for name, ok, text in checks:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value)
-                    and ok(value)):
-                raise ValueError(f"RobotConfig.{name} must be {text}, got "
-                                 f"{value!r}")
-        if not isinstance(self.model_url, str) or not self.model_url:
-            raise ValueError(f"RobotConfig.model_url must be a non-empty "
-                             f"string, got {self.model_url!r}")
+            field = Join(prefix, joint_type)
+            Require(isinstance(gains, PdGains), field, "PD gains {kp, kd}",
+                    gains)
+            RequireNumber(gains.kp, f"{field}.kp", gt=0)
+            RequireNumber(gains.kd, f"{field}.kd", ge=0)
+        RequireNumber(self.slider_stiffness, Join(prefix, "slider_stiffness"),
+                      gt=0)
+        RequireNumber(self.slider_damping, Join(prefix, "slider_damping"),
+                      ge=0)
+        RequireNumber(self.slider_preload, Join(prefix, "slider_preload"),
+                      ge=0)
+        RequireNumber(self.friction, Join(prefix, "friction"), gt=0)
+        Require(isinstance(self.model_url, str) and bool(self.model_url),
+                Join(prefix, "model_url"), "a non-empty URL or path",
+                self.model_url)
 
 
 def _ActuatorIndices(plant, model):

@@ -32,6 +32,8 @@ from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import (BodyIndex, ModelInstanceIndex,
                                     SpatialInertia)
 
+from cpg_drake.validation import Join, RequireChoice, RequireNumber
+
 TERRAIN_KINDS = ("flat", "slope", "rock_bars")
 
 
@@ -83,45 +85,40 @@ class TerrainConfig:
     bar_spacing_jitter: float = 0.5
     seed: int = 0
 
-    def Validate(self) -> None:
-        """Raises ValueError naming the first bad field."""
-        if self.kind not in TERRAIN_KINDS:
-            raise ValueError(f"TerrainConfig.kind must be one of "
-                             f"{TERRAIN_KINDS}, got {self.kind!r}")
+    def Validate(self, prefix: str = "terrain") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        def Field(name):
+            return Join(prefix, name)
 
-        def check(name, ok, text):
-            value = getattr(self, name)
-            if (isinstance(value, bool)
-                    or not isinstance(value, (int, float))
-                    or not math.isfinite(value) or not ok(value)):
-                raise ValueError(f"TerrainConfig.{name} must be {text}, got "
-                                 f"{value!r}")
-
-        check("friction", lambda v: v > 0, "> 0")
-        check("ground_visual_size_m", lambda v: v > 0, "> 0")
+        RequireChoice(self.kind, Field("kind"), TERRAIN_KINDS)
+        RequireNumber(self.friction, Field("friction"), gt=0)
+        RequireNumber(self.ground_visual_size_m, Field("ground_visual_size_m"),
+                      gt=0)
         if self.kind == "slope":
-            check("slope_angle_deg", lambda v: 0 < v < 60, "in (0, 60)")
-            check("slope_height_m", lambda v: v > 0, "> 0")
-            check("slope_start_x_m", lambda v: True, "finite")
-            check("slope_plateau_length_m", lambda v: v >= 0, ">= 0")
-            check("slope_width_m", lambda v: v > 0, "> 0")
+            RequireNumber(self.slope_angle_deg, Field("slope_angle_deg"),
+                          gt=0, lt=60)
+            RequireNumber(self.slope_height_m, Field("slope_height_m"), gt=0)
+            RequireNumber(self.slope_start_x_m, Field("slope_start_x_m"))
+            RequireNumber(self.slope_plateau_length_m,
+                          Field("slope_plateau_length_m"), ge=0)
+            RequireNumber(self.slope_width_m, Field("slope_width_m"), gt=0)
         if self.kind == "rock_bars":
-            check("bars_start_x_m", lambda v: True, "finite")
-            check("bar_width_m", lambda v: v > 0, "> 0")
-            check("bars_length_m", lambda v: v >= self.bar_width_m,
-                  f">= bar_width_m ({self.bar_width_m})")
-            check("bars_width_m", lambda v: v >= self.bar_width_m,
-                  f">= bar_width_m ({self.bar_width_m})")
-            check("bar_height_min_m", lambda v: v > 0, "> 0")
-            check("bar_height_max_m", lambda v: v >= self.bar_height_min_m,
-                  f">= bar_height_min_m ({self.bar_height_min_m})")
-            check("bar_spacing_m", lambda v: v > self.bar_width_m,
-                  f"> bar_width_m ({self.bar_width_m}), or there are no "
-                  f"holes")
-            check("bar_spacing_jitter", lambda v: 0 <= v < 1, "in [0, 1)")
-            if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-                raise ValueError(f"TerrainConfig.seed must be an int, got "
-                                 f"{self.seed!r}")
+            RequireNumber(self.bars_start_x_m, Field("bars_start_x_m"))
+            RequireNumber(self.bar_width_m, Field("bar_width_m"), gt=0)
+            RequireNumber(self.bars_length_m, Field("bars_length_m"),
+                          ge=self.bar_width_m)
+            RequireNumber(self.bars_width_m, Field("bars_width_m"),
+                          ge=self.bar_width_m)
+            RequireNumber(self.bar_height_min_m, Field("bar_height_min_m"),
+                          gt=0)
+            RequireNumber(self.bar_height_max_m, Field("bar_height_max_m"),
+                          ge=self.bar_height_min_m)
+            # Spacing above the bar width, or there are no holes.
+            RequireNumber(self.bar_spacing_m, Field("bar_spacing_m"),
+                          gt=self.bar_width_m)
+            RequireNumber(self.bar_spacing_jitter, Field("bar_spacing_jitter"),
+                          ge=0, lt=1)
+            RequireNumber(self.seed, Field("seed"), integer=True)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -5,14 +5,11 @@ step, three diagrams are timed, each a few times (medians are reported; the
 machine is shared and noisy, so the ratio is the figure that counts):
 
 1. **full**: the closed-loop diagram of ``cpg-drake run`` (plant, sensors,
-   state analysis, reflexes, four CpgUnits, loggers, supervisor), with the
-   default ``CpgUnit`` LeafSystem and (**full_primitives**) with
-   ``PrimitivesCpgUnit``;
+   state analysis, reflexes, commander, four CpgUnits, supervisor, loggers);
 2. **floor**: the same plant and terrain replaying the desired joint states
    that (1) logged, through a ``TrajectorySource``, with no Python systems;
 3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero, their
-   desired states sampled at the plant's rate (**cpg_primitives**: the four
-   PrimitivesCpgUnits).
+   desired states sampled at the plant's rate.
 
 The repeats are interleaved (each repeat times every diagram once, and its
 floor replays that repeat's commands). Reported for each: wall time,
@@ -25,13 +22,11 @@ import platform
 import statistics
 import time
 
-import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, MatrixGain,
-                                        Multiplexer, TrajectorySource,
-                                        ZeroOrderHold)
+from pydrake.systems.primitives import (MatrixGain, Multiplexer,
+                                        TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from cpg_drake.robot.model import AddQuadruped, QuadrupedIndices
@@ -63,25 +58,18 @@ def MakeReplayDiagram(scenario, t, joint_command):
     return diagram, plant
 
 
-def MakeCpgOnlyDiagram(params, implementation: str = "leaf_system",
-                       time_step: float = 1e-3):
-    """The four CPG units alone, reflex inputs at zero, their desired
-    states sampled every ``time_step`` by a ZeroOrderHold (as the discrete
-    plant samples them)."""
+def MakeCpgOnlyDiagram(params, time_step: float = 1e-3):
+    """The four CPG units alone (reflex and targets inputs unconnected:
+    zero reflex, their own fixed parameters), their desired states sampled
+    every ``time_step`` by a ZeroOrderHold (as the discrete plant samples
+    them)."""
     from cpg_drake.cpg.unit import CpgUnit
     from cpg_drake.robot.model import JOINT_TYPES
-    if implementation == "primitives":
-        from cpg_drake.cpg.unit_primitives import MakePrimitivesCpgUnit as Make
-    else:
-        Make = CpgUnit
     builder = DiagramBuilder()
-    zero = builder.AddNamedSystem("zero_reflex",
-                                  ConstantVectorSource(np.zeros(4)))
     stacked = builder.AddNamedSystem(
         "cpg_desired_states", Multiplexer([8] * len(JOINT_TYPES)))
     for k, (joint, p) in enumerate(zip(JOINT_TYPES, params)):
-        unit = builder.AddNamedSystem(f"cpg_{joint}", Make(p, joint))
-        builder.Connect(zero.get_output_port(), unit.get_reflex_input_port())
+        unit = builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
         builder.Connect(unit.get_desired_state_output_port(),
                         stacked.get_input_port(k))
     sample = builder.AddNamedSystem(
@@ -108,7 +96,7 @@ def _TimeAdvance(diagram, scenario, duration, setup=None):
 def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                  repeats: int = 3, progress=None) -> dict:
     """Times the three diagrams; returns the medians and every sample."""
-    from cpg_drake.simulation.diagram import MakeCpgParams
+    from cpg_drake.control.cpg_commander import MakeCpgParams
     from cpg_drake.simulation.run import RunScenario
     from cpg_drake.simulation.scenarios import LoadScenario
 
@@ -119,31 +107,21 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
     scenario.output.command_log_period_s = \
         scenario.plant_config.time_step or 1e-3
     scenario.output.plot = False
-    samples = {"full": [], "full_primitives": [], "floor": [], "cpg": [],
-               "cpg_primitives": []}
-    params = MakeCpgParams(scenario.cpg.gait, scenario.speed_mps,
-                           scenario.cpg.step_height_m, scenario.cpg.network,
-                           scenario.cpg.regulation_gain,
-                           scenario.cpg.reflex_gain_floor)
-    pair_ratios = {"full": [], "full_primitives": []}
+    samples = {"full": [], "floor": [], "cpg": []}
+    params = MakeCpgParams(scenario.cpg, scenario.speed_mps)
+    ratios = []
     # Interleaved: each repeat times every diagram once, so a slow spell of
     # the shared machine hits all of them, and each repeat's floor replays
     # that repeat's own commands.
     for n in range(repeats):
-        logs = None
-        for name, implementation in (("full", "leaf_system"),
-                                     ("full_primitives", "primitives")):
-            scenario.cpg.implementation = implementation
-            result = RunScenario(scenario)
-            reason = result.metrics["failure_reason"]
-            if reason and not reason.startswith("criteria"):
-                raise RuntimeError(f"benchmark run failed: {reason}")
-            samples[name].append(result.metrics["sim_wall_time_s"])
-            if implementation == "leaf_system":
-                logs = result.logs
-            if progress:
-                progress(name, n)
-        scenario.cpg.implementation = "leaf_system"
+        result = RunScenario(scenario)
+        reason = result.metrics["failure_reason"]
+        if reason and not reason.startswith("criteria"):
+            raise RuntimeError(f"benchmark run failed: {reason}")
+        samples["full"].append(result.metrics["sim_wall_time_s"])
+        logs = result.logs
+        if progress:
+            progress("full", n)
         diagram, plant = MakeReplayDiagram(scenario, logs["t_joint_command"],
                                            logs["joint_command"])
         built_q0 = logs["plant_state"][:plant.num_positions(), 0]
@@ -153,24 +131,13 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
                                q0)
         samples["floor"].append(_TimeAdvance(diagram, scenario, duration,
                                              Setup))
-        for name in pair_ratios:
-            pair_ratios[name].append(samples[name][-1] /
-                                     samples["floor"][-1])
+        ratios.append(samples["full"][-1] / samples["floor"][-1])
         if progress:
             progress("floor", n)
-        for name, implementation in (("cpg", "leaf_system"),
-                                     ("cpg_primitives", "primitives")):
-            diagram = MakeCpgOnlyDiagram(params, implementation)
-            units = [diagram.GetSubsystemByName(f"cpg_{j}") for j in
-                     ("hip_roll", "hip_pitch", "knee", "ankle")]
-            def Setup(context, units=units):
-                for u in units:
-                    u.SetInitialState(u.GetMyMutableContextFromRoot(context),
-                                      0.0)
-            samples[name].append(_TimeAdvance(diagram, scenario, duration,
-                                              Setup))
-            if progress:
-                progress(name, n)
+        samples["cpg"].append(_TimeAdvance(MakeCpgOnlyDiagram(params),
+                                           scenario, duration))
+        if progress:
+            progress("cpg", n)
     results = {}
     for name, walls in samples.items():
         median = statistics.median(walls)
@@ -189,10 +156,8 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
         "observer_rate_hz": scenario.reflexes.rate_hz,
         # wall(full) / wall(floor) of the same repeat, median over repeats
         # (the medians' ratio is in the entries below).
-        "overhead_ratio": statistics.median(pair_ratios["full"]),
-        "overhead_ratio_primitives": statistics.median(pair_ratios["full_primitives"]),
-        "overhead_ratio_samples": pair_ratios["full"],
-        "overhead_ratio_primitives_samples": pair_ratios["full_primitives"],
+        "overhead_ratio": statistics.median(ratios),
+        "overhead_ratio_samples": ratios,
         "overhead_ratio_of_medians": (results["full"]["median_wall_s"] /
                                       results["floor"]["median_wall_s"]),
         "targets": {"overhead_ratio_max": 1.25,

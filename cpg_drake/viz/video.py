@@ -42,6 +42,8 @@ from pydrake.multibody.tree import QuaternionFloatingJoint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo
 
+from cpg_drake.validation import IsNumber, Join, Require, RequireNumber
+
 __all__ = ["VIDEO_FORMATS", "CameraConfig", "VideoRenderer", "FrameTimes",
            "CameraPoses", "LookAt", "RenderVideo", "SaveFrame"]
 
@@ -94,51 +96,33 @@ class CameraConfig:
     sun_intensity: float = 0.85
     headlight_intensity: float = 0.45
 
-    def Validate(self) -> None:
-        """Raises ValueError naming the first bad field."""
+    def Validate(self, prefix: str = "camera") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
         for name in ("offset_m", "target_offset_m", "sun_direction"):
-            value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (3,) or not np.all(np.isfinite(value)):
-                raise ValueError(f"CameraConfig.{name} must be 3 finite "
-                                 f"numbers, got {getattr(self, name)!r}")
-        if np.allclose(self.offset_m, self.target_offset_m):
-            raise ValueError("CameraConfig.offset_m must differ from "
-                             "target_offset_m (the camera needs a direction)")
-        if not (_Finite(self.fov_y_deg) and 1.0 <= self.fov_y_deg <= 170.0):
-            raise ValueError(f"CameraConfig.fov_y_deg must be in [1, 170], "
-                             f"got {self.fov_y_deg!r}")
-        if not (_Finite(self.smoothing_s) and self.smoothing_s >= 0):
-            raise ValueError(f"CameraConfig.smoothing_s must be >= 0, got "
-                             f"{self.smoothing_s!r}")
-        if not (_Finite(self.near_m) and _Finite(self.far_m)
-                and 0 < self.near_m < self.far_m):
-            raise ValueError(f"CameraConfig needs 0 < near_m < far_m, got "
-                             f"{self.near_m!r}, {self.far_m!r}")
-        if np.linalg.norm(np.asarray(self.sun_direction, float)) < 1e-9:
-            raise ValueError("CameraConfig.sun_direction must be nonzero")
-        for name in ("sun_intensity", "headlight_intensity"):
-            if not (_Finite(getattr(self, name)) and getattr(self, name) >= 0):
-                raise ValueError(f"CameraConfig.{name} must be >= 0, got "
-                                 f"{getattr(self, name)!r}")
-        if not (_Finite(self.tile_m) and self.tile_m >= 0):
-            raise ValueError(f"CameraConfig.tile_m must be >= 0, got "
-                             f"{self.tile_m!r}")
-
-
-def _Finite(value) -> bool:
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value))
+            value = getattr(self, name)
+            Require(np.shape(value) == (3,) and
+                    all(IsNumber(float(v)) for v in value),
+                    Join(prefix, name), "3 finite numbers", value)
+        Require(not np.allclose(self.offset_m, self.target_offset_m),
+                Join(prefix, "offset_m"), "different from target_offset_m "
+                "(the camera needs a direction)", self.offset_m)
+        RequireNumber(self.fov_y_deg, Join(prefix, "fov_y_deg"), ge=1,
+                      le=170)
+        RequireNumber(self.smoothing_s, Join(prefix, "smoothing_s"), ge=0)
+        RequireNumber(self.near_m, Join(prefix, "near_m"), gt=0)
+        RequireNumber(self.far_m, Join(prefix, "far_m"), gt=self.near_m)
+        Require(np.linalg.norm(np.asarray(self.sun_direction, float)) > 1e-9,
+                Join(prefix, "sun_direction"), "nonzero", self.sun_direction)
+        for name in ("sun_intensity", "headlight_intensity", "tile_m"):
+            RequireNumber(getattr(self, name), Join(prefix, name), ge=0)
 
 
 def _CheckSize(width, height, fps=None):
     for name, value in (("width", width), ("height", height)):
-        if isinstance(value, bool) or not isinstance(value, (int,
-                                                             np.integer)) \
-                or not 16 <= value <= 4096:
-            raise ValueError(f"video {name} must be an integer in [16, "
-                             f"4096] pixels, got {value!r}")
-    if fps is not None and (not _Finite(fps) or not 0 < fps <= 120):
-        raise ValueError(f"video fps must be in (0, 120], got {fps!r}")
+        RequireNumber(int(value) if isinstance(value, np.integer) else value,
+                      f"video {name} (pixels)", ge=16, le=4096, integer=True)
+    if fps is not None:
+        RequireNumber(fps, "video fps", gt=0, le=120)
 
 
 def VideoFormat(path) -> str:
@@ -545,7 +529,7 @@ def RenderVideo(scenario, logs, path, fps: float = 30, width: int = 640,
                              and 2 <= gif_colors <= 256):
         raise ValueError(f"gif_colors must be an integer in [2, 256], got "
                          f"{gif_colors!r}")
-    if not (_Finite(quality) and 0 <= quality <= 10):
+    if not (IsNumber(quality) and 0 <= quality <= 10):
         raise ValueError(f"quality must be in [0, 10], got {quality!r}")
     times = FrameTimes(logs["t"], fps)
     if start_s is not None:
@@ -621,7 +605,7 @@ def SaveFrame(scenario, logs, time_s: float, path_png, width: int = 640,
         raise ValueError(f"SaveFrame writes a PNG; {str(path)!r} must end "
                          f"in .png")
     _CheckSize(width, height)
-    if not _Finite(time_s):
+    if not IsNumber(time_s):
         raise ValueError(f"time_s must be finite, got {time_s!r}")
     t_log = np.asarray(logs["t"], dtype=float)
     if t_log.size == 0:

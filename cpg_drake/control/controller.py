@@ -1,0 +1,266 @@
+"""Builders of the biomimetic controller of Figs. 4-5 (``AddXxx(builder,
+...)``, each returning handles to what it added).
+
+    commands ─> cpg_commander ─ targets ─> cpg_{joint} ×4 ─> plant PD
+        supervisor ─ stride_adjustment ─┘       ^ reflex
+    plant ─> sensors ─> state_analysis ─> reflexes ─> reflex_sum
+"""
+
+import dataclasses
+import typing
+
+import numpy as np
+from pydrake.systems.controllers import PidController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
+
+from cpg_drake.control.commands import CommandEvent, CommandSource
+from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
+                                             MakeCpgParams)
+from cpg_drake.control.reflex_config import ReflexConfig
+from cpg_drake.control.reflexes import (BodyBalanceReflex, CollisionReflex,
+                                        ReflexSum, RpyBalanceReflex)
+from cpg_drake.control.sensors import BodyStateSensor, FootContactSensor
+from cpg_drake.control.state_analysis import StateAnalysisObserver
+from cpg_drake.control.supervisor import (HeadingConfig, SpeedControlConfig,
+                                          WalkingSupervisor)
+from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.cpg.params import CpgParams
+from cpg_drake.cpg.unit import CpgUnit
+from cpg_drake.robot.model import JOINT_TYPES, QuadrupedIndices, RobotConfig
+
+
+@dataclasses.dataclass
+class CpgController:
+    """The CPG side of the controller.
+
+    Attributes:
+        units: CpgUnit per joint type, in JOINT_TYPES order (``cpg_<joint>``).
+        commander: The ``CpgCommander`` that loads their targets.
+        commands: The ``CommandSource`` of the run-time commands.
+        joint_command: The system whose output is the 16 commanded joint
+            angles then the 16 rates, [joint type, leg] layout.
+    """
+
+    units: list
+    commander: CpgCommander
+    commands: CommandSource
+    joint_command: object
+
+
+def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
+                params: typing.Sequence[CpgParams],
+                robot_config: typing.Optional[RobotConfig] = None):
+    """Adds one CpgUnit per joint type and wires their outputs into the
+    plant's desired-state input port.
+
+    With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
+    commands go through a PidController to the actuation input instead.
+
+    Returns:
+        (units, joint_command): the units, in JOINT_TYPES order, named
+        ``cpg_<joint type>``, and the system ``cpg_joint_command`` whose
+        output is the 32 commanded joint positions then velocities in
+        [joint type, leg] layout.
+    """
+    if len(params) != len(JOINT_TYPES):
+        raise ValueError(f"AddCpgUnits needs one CpgParams per joint type "
+                         f"{JOINT_TYPES}, got {len(params)}")
+    units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
+             for joint, p in zip(JOINT_TYPES, params)]
+    # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps
+    # the Python calls per step down. `per_unit` reorders the stacked ports
+    # into the command layout [q_cmd (16); v_cmd (16)].
+    stacked = builder.AddNamedSystem(
+        "cpg_desired_states", Multiplexer([2 * NUM_LEGS] * len(units)))
+    for k, unit in enumerate(units):
+        builder.Connect(unit.get_desired_state_output_port(),
+                        stacked.get_input_port(k))
+    per_unit = _CommandLayout(len(units))
+    command = builder.AddNamedSystem("cpg_joint_command",
+                                     MatrixGain(per_unit))
+    builder.Connect(stacked.get_output_port(), command.get_input_port())
+    to_actuators = builder.AddNamedSystem(
+        "command_to_actuator_order",
+        MatrixGain(indices.DesiredStateGain() @ per_unit))
+    builder.Connect(stacked.get_output_port(), to_actuators.get_input_port())
+    if robot_config is None or robot_config.pd_controlled:
+        # SAP applies the actuators' PD gains implicitly, inside the solve.
+        builder.Connect(to_actuators.get_output_port(),
+                        plant.get_desired_state_input_port(indices.model))
+    else:
+        # Torque control (e.g. a continuous plant): the same PD law as an
+        # explicit PidController.
+        gains = [robot_config.Gains(joint) for _, joint in
+                 indices.actuator_order]
+        pid = builder.AddNamedSystem("joint_pd", PidController(
+            state_projection=indices.ActuatedStateSelector(),
+            kp=[g.kp for g in gains], ki=np.zeros(len(gains)),
+            kd=[g.kd for g in gains]))
+        builder.Connect(plant.get_state_output_port(),
+                        pid.get_input_port_estimated_state())
+        builder.Connect(to_actuators.get_output_port(),
+                        pid.get_input_port_desired_state())
+        builder.Connect(pid.get_output_port_control(),
+                        plant.get_actuation_input_port(indices.model))
+    return units, command
+
+
+def _CommandLayout(num_units: int) -> np.ndarray:
+    """(32, 32) permutation from the units' stacked [θ; θ̇] ports to the
+    command layout [θ of every unit; θ̇ of every unit]."""
+    n = 2 * NUM_LEGS * num_units
+    P = np.zeros((n, n))
+    for k in range(num_units):
+        for i in range(NUM_LEGS):
+            P[k * NUM_LEGS + i, 2 * NUM_LEGS * k + i] = 1.0
+            P[(num_units + k) * NUM_LEGS + i,
+              2 * NUM_LEGS * k + NUM_LEGS + i] = 1.0
+    return P
+
+
+def AddCpgController(builder: DiagramBuilder, plant,
+                     indices: QuadrupedIndices, config: CpgConfig,
+                     speed_mps: float,
+                     commands: typing.Sequence[CommandEvent] = (),
+                     robot_config: typing.Optional[RobotConfig] = None,
+                     update_period_s: typing.Optional[float] = None,
+                     stride_transition_s: float = 0.2) -> CpgController:
+    """Adds the command source, the CpgCommander and the four CpgUnits
+    driving the plant (§III-A).
+
+    The units are built with the k-library coefficients at the commanded
+    speed (so κ_i = a_1i, Eq. 4 exactly, where the robot walks); the
+    commander starts them stepping in place and ramps them to the speed
+    over ``config.startup_s``.
+
+    Args:
+        commands: Run-time speed and gait changes.
+        update_period_s: The supervisor's period, if there is one (the
+            commander looks at its stride adjustment then).
+    """
+    params = MakeCpgParams(config, speed_mps)
+    units, joint_command = AddCpgUnits(builder, plant, indices, params,
+                                       robot_config)
+    source = builder.AddNamedSystem(
+        "commands", CommandSource(config.gait, speed_mps, commands))
+    commander = builder.AddNamedSystem("cpg_commander", CpgCommander(
+        config, params, speed_mps, gaits=[c.gait for c in commands if c.gait],
+        update_period_s=update_period_s,
+        command_times=source.command_times,
+        stride_transition_s=stride_transition_s))
+    builder.Connect(source.get_command_output_port(),
+                    commander.get_command_input_port())
+    for k, unit in enumerate(units):
+        builder.Connect(commander.get_targets_output_port(k),
+                        unit.get_targets_input_port())
+    return CpgController(units=units, commander=commander, commands=source,
+                         joint_command=joint_command)
+
+
+@dataclasses.dataclass
+class SensorGroup:
+    """The sensor group of Fig. 4."""
+
+    body: BodyStateSensor
+    feet: FootContactSensor
+    body_acceleration: object
+
+    def Port(self, name: str):
+        """The sensor output called ``name``."""
+        if name == "body_acceleration":
+            return self.body_acceleration.get_output_port()
+        for sensor in (self.body, self.feet):
+            if sensor.HasOutputPort(name):
+                return sensor.GetOutputPort(name)
+        raise ValueError(f"no sensor output {name!r}")
+
+
+def AddSensors(builder: DiagramBuilder, plant,
+               indices: QuadrupedIndices) -> SensorGroup:
+    """Adds the body-state and foot-contact sensors and the body's linear
+    acceleration (from the plant's generalized acceleration)."""
+    body = builder.AddNamedSystem("body_state_sensor",
+                                  BodyStateSensor(indices))
+    builder.Connect(plant.get_state_output_port(), body.get_input_port())
+    feet = builder.AddNamedSystem("foot_contact_sensor",
+                                  FootContactSensor(indices))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    feet.get_input_port())
+    select = np.zeros((3, indices.num_velocities))
+    select[np.arange(3), indices.base_v_index[3:6]] = 1.0
+    accel = builder.AddNamedSystem("body_acceleration", MatrixGain(select))
+    builder.Connect(plant.get_generalized_acceleration_output_port(),
+                    accel.get_input_port())
+    return SensorGroup(body=body, feet=feet, body_acceleration=accel)
+
+
+@dataclasses.dataclass
+class ReflexController:
+    """The central controller's systems (Fig. 5)."""
+
+    observer: StateAnalysisObserver
+    reflexes: dict
+    total: object
+
+
+def AddReflexController(builder: DiagramBuilder, units: list,
+                        sensors: SensorGroup, config: ReflexConfig,
+                        duty_factor: float) -> ReflexController:
+    """Adds the state-analysis observer and the three reflex modules, and
+    connects their sum to every CpgUnit's ``reflex`` input.
+
+    The observer reads the sensors as a robot would: joint angles and
+    rates, body roll-pitch-yaw, body acceleration and foot contact forces,
+    plus the CPG's gait phase.
+    """
+    observer = builder.AddNamedSystem(
+        "state_analysis", StateAnalysisObserver(config, duty_factor))
+    for name in ("joint_state", "body_pose_rpy", "body_velocity",
+                 "body_acceleration", "foot_forces"):
+        builder.Connect(sensors.Port(name), observer.GetInputPort(name))
+    builder.Connect(units[0].get_phase_output_port(),
+                    observer.GetInputPort("gait_phase"))
+    cap = config.max_joint_rate_rad_s
+    reflexes = {
+        "rpy_balance": RpyBalanceReflex(config.rpy, cap),
+        "collision": CollisionReflex(config.collision, cap),
+        "body_balance": BodyBalanceReflex(config.body_balance, cap),
+    }
+    total = builder.AddNamedSystem("reflex_sum", ReflexSum(len(reflexes)))
+    for n, (name, reflex) in enumerate(reflexes.items()):
+        builder.AddNamedSystem(f"{name}_reflex", reflex)
+        builder.Connect(observer.GetOutputPort("state_analysis"),
+                        reflex.GetInputPort("state_analysis"))
+        builder.Connect(reflex.GetOutputPort("reflex"),
+                        total.get_input_port(n))
+    split = builder.AddNamedSystem("reflex_per_joint_type",
+                                   Demultiplexer(4 * NUM_LEGS, NUM_LEGS))
+    builder.Connect(total.get_total_output_port(), split.get_input_port())
+    for k, unit in enumerate(units):
+        builder.Connect(split.get_output_port(k),
+                        unit.get_reflex_input_port())
+    return ReflexController(observer=observer, reflexes=reflexes,
+                            total=total)
+
+
+def AddWalkingSupervisor(builder: DiagramBuilder, sensors: SensorGroup,
+                         cpg: CpgController, heading: HeadingConfig,
+                         speed: SpeedControlConfig, y0: float = 0.0,
+                         start_s: float = 0.0) -> WalkingSupervisor:
+    """Adds the heading and speed supervisor and connects its stride
+    adjustment to the CPG commander (whose ``update_period_s`` must be the
+    supervisor's period, ``heading.update_period_s``)."""
+    ranges = {g: cpg.commander.Library(g).speed_range
+              for g in cpg.commander.gaits}
+    supervisor = builder.AddNamedSystem("supervisor", WalkingSupervisor(
+        heading, speed, ranges, y0=y0, start_s=start_s))
+    builder.Connect(sensors.Port("body_pose_rpy"),
+                    supervisor.GetInputPort("body_pose_rpy"))
+    builder.Connect(sensors.Port("body_velocity"),
+                    supervisor.GetInputPort("body_velocity"))
+    builder.Connect(cpg.commands.get_command_output_port(),
+                    supervisor.GetInputPort("command"))
+    builder.Connect(supervisor.get_stride_adjustment_output_port(),
+                    cpg.commander.get_stride_adjustment_input_port())
+    return supervisor

@@ -1,0 +1,331 @@
+"""§III-A: the k vector. The CPG units' targets loaded from the k-library.
+
+The paper controls the legs' motion through the vector k of the pattern
+q(t, k) (stride, speed, ...): the Fourier coefficients of the joint
+patterns are computed offline over a grid of k and loaded into the CPG
+units at run time. The ``CpgCommander`` does that loading. For the
+commanded gait it takes the gait's network, leg offsets (Table I) and
+period, and each unit's coefficients from the gait's k-library at
+k = (stride speed, step height), per leg: the supervisor may stride the
+right legs faster than the left ones to turn. It blends the units to new
+targets (C¹, ``cpg_drake.cpg.params.Retarget``) whenever the command or
+the supervisor's stride adjustment changes:
+
+* a speed command: the coefficients, over ``CpgConfig.transition_s``;
+* a gait command: network, leg offsets, period and coefficients, over
+  ``transition_s``;
+* a stride adjustment: the coefficients, over ``HeadingConfig.transition_s``
+  (passed as ``stride_transition_s``).
+
+At start the robot steps in place (the speed-0 entry) and the coefficients
+blend to the commanded speed over ``startup_s``. Everything it holds is
+discrete state, changed only by its events (at each command time and every
+``update_period_s``, the supervisor's rate), so a context holds the whole
+run's state.
+"""
+
+import dataclasses
+import typing
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from cpg_drake.control.commands import GAIT_NAMES, GaitIndex, GaitName
+from cpg_drake.cpg.gaits import GetGait
+from cpg_drake.cpg.params import (CpgParams, MakeTargets, PackNetwork,
+                                  Retarget, StackedCoefficients)
+from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
+from cpg_drake.robot.klibrary import KLibrary, LoadKLibrary
+from cpg_drake.robot.model import JOINT_TYPES
+from cpg_drake.validation import Join, RequireChoice, RequireNumber
+
+# Legs on each side, for steering (indices into LEGS = LF, RF, LH, RH).
+LEFT_LEGS = [0, 2]
+RIGHT_LEGS = [1, 3]
+
+# Far beyond any run: a periodic event with this period fires once.
+_ONCE = 1e9
+
+
+@dataclasses.dataclass
+class CpgConfig:
+    """The CPG units and the leg motions they run.
+
+    Attributes:
+        gait: A Table I gait.
+        network: "trained" (shipped RTRL network) or "constructed".
+        step_height_m: Swing height, the second entry of k.
+        regulation_gain: c of Eq. 5.
+        reflex_gain_floor: Smallest neuron-to-output gain |κ| (rad). The
+            hip roll pattern is nearly constant (|a_1| < 0.01), so its κ is
+            the floor; 0.2 keeps a 0.3 rad reflex step within ~1.5 of the
+            neurons' unit cycle.
+        transition_s: Blending time of run-time speed/gait changes.
+        startup_s: The speed ramps from 0 to ``speed_mps`` over this time.
+        interpolate_library: Bilinear interpolation between k-library
+            entries (False: the nearest entry, as in the paper).
+    """
+
+    gait: str = "trot"
+    network: str = "trained"
+    step_height_m: float = 0.08
+    regulation_gain: float = 2.0
+    reflex_gain_floor: float = 0.2
+    transition_s: float = 1.0
+    startup_s: float = 1.5
+    interpolate_library: bool = True
+
+    def Validate(self, prefix: str = "cpg") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``);
+        the speed and step height are checked against the gait's k-library
+        by the scenario, which knows the speeds."""
+        RequireChoice(self.gait, Join(prefix, "gait"), GAIT_NAMES)
+        RequireChoice(self.network, Join(prefix, "network"),
+                      ("trained", "constructed"))
+        for name in ("regulation_gain", "transition_s", "startup_s"):
+            RequireNumber(getattr(self, name), Join(prefix, name), ge=0)
+        RequireNumber(self.reflex_gain_floor,
+                      Join(prefix, "reflex_gain_floor"), gt=0)
+        RequireNumber(self.step_height_m, Join(prefix, "step_height_m"),
+                      gt=0)
+
+
+def LibraryCoefficients(library: KLibrary, speed: float, step_height: float,
+                        speed_difference: float = 0.0,
+                        interpolate: bool = True):
+    """(a, b), each (4 joint types, 4 legs, N+1): the coefficients at
+    k = (speed, step height), with the right legs at speed + Δ/2 and the
+    left at speed - Δ/2 for a speed difference Δ, clipped to the library's
+    speed range."""
+    lo, hi = library.speed_range
+    a, b = library.Coefficients(speed, step_height, interpolate)
+    half = 0.5 * speed_difference
+    if half != 0.0:
+        a, b = a.copy(), b.copy()
+        for legs, v in ((LEFT_LEGS, speed - half), (RIGHT_LEGS, speed + half)):
+            a_s, b_s = library.Coefficients(float(np.clip(v, lo, hi)),
+                                            step_height, interpolate)
+            a[:, legs], b[:, legs] = a_s[:, legs], b_s[:, legs]
+    return a, b
+
+
+def MakeCpgParams(config: CpgConfig, speed: float,
+                  library: KLibrary | None = None) -> typing.List[CpgParams]:
+    """CpgParams for the four joint types: the k-library coefficients of
+    ``config.gait`` at ``speed`` and the gait's shipped network."""
+    gait = GetGait(config.gait)
+    library = library or LoadKLibrary(gait.name)
+    a, b = library.Coefficients(speed, config.step_height_m,
+                                config.interpolate_library)
+    network = LoadGaitNetwork(gait.name, config.network, library.period)
+    return [CpgParams(network=network, a=a[k], b=b[k], period=library.period,
+                      phase_offsets=gait.phase_offsets,
+                      regulation_gain=config.regulation_gain,
+                      reflex_gain_floor=config.reflex_gain_floor)
+            for k in range(len(JOINT_TYPES))]
+
+
+class CpgCommander(LeafSystem):
+    """The k vector and the CPG units' targets (see the module).
+
+    .. pydrake_system::
+
+        name: CpgCommander
+        input_ports:
+        - command
+        - stride_adjustment
+        output_ports:
+        - targets_hip_roll
+        - targets_hip_pitch
+        - targets_knee
+        - targets_ankle
+        - k_vector
+
+    Ports:
+        command (2): [gait index, commanded speed (m/s)] (``CommandSource``).
+        stride_adjustment (2): [speed boost, right-minus-left speed
+            difference] (m/s) (``WalkingSupervisor``); unconnected: zero.
+        targets_<joint> (``TargetsSize(N)``): unit k's targets vector.
+        k_vector (4): [gait index, commanded speed, stride speed, speed
+            difference] now in force.
+    """
+
+    def __init__(self, config: CpgConfig, params: typing.Sequence[CpgParams],
+                 speed_mps: float, gaits: typing.Iterable[str] = (),
+                 update_period_s: typing.Optional[float] = None,
+                 command_times: typing.Sequence[float] = (),
+                 stride_transition_s: float = 0.2):
+        """
+        Args:
+            config: The CPG config (gait, step height, transitions, ...).
+            params: The four units' parameters (``MakeCpgParams``); their
+                a_1 signs fix the neuron gains' signs, as in the units.
+            speed_mps: The commanded speed at start.
+            gaits: Further gaits the commands may switch to (their
+                libraries and networks are loaded now, not in an event).
+            update_period_s: How often to look at the stride adjustment
+                (the supervisor's period); None: only at command times.
+            command_times: When the command changes (``CommandSource``).
+        """
+        super().__init__()
+        if len(params) != len(JOINT_TYPES):
+            raise ValueError(f"CpgCommander needs one CpgParams per joint "
+                             f"type {JOINT_TYPES}, got {len(params)}")
+        self._config = config
+        self._stride_transition_s = float(stride_transition_s)
+        gait = GetGait(config.gait).name
+        self._libraries = {}
+        self._networks = {}
+        for g in dict.fromkeys([gait, *gaits]):
+            library = LoadKLibrary(g)
+            self._libraries[g] = library
+            self._networks[g] = LoadGaitNetwork(g, config.network,
+                                                library.period)
+        initial = [MakeTargets(p) for p in params]
+        self._num_harmonics = params[0].num_harmonics
+        # Step in place, then blend to the commanded speed over startup_s.
+        a0, b0 = LibraryCoefficients(self._libraries[gait], 0.0,
+                                     config.step_height_m,
+                                     interpolate=config.interpolate_library)
+        a1, b1 = LibraryCoefficients(self._libraries[gait], speed_mps,
+                                     config.step_height_m,
+                                     interpolate=config.interpolate_library)
+        targets = []
+        for k, P in enumerate(initial):
+            P = Retarget(P, 0.0, 0.0, StackedCoefficients(a0[k], b0[k]))
+            targets.append(Retarget(P, 0.0, config.startup_s,
+                                    StackedCoefficients(a1[k], b1[k])))
+        self._command_port = self.DeclareVectorInputPort("command", 2)
+        self._adjustment_port = self.DeclareVectorInputPort(
+            "stride_adjustment", 2)
+        self._k = self.DeclareDiscreteState(BasicVector(
+            [GaitIndex(gait), speed_mps, speed_mps, 0.0]))
+        self._seen = self.DeclareDiscreteState(BasicVector([0.0, 0.0]))
+        self._targets = [self.DeclareDiscreteState(BasicVector(P))
+                         for P in targets]
+        self._targets_ports = [
+            self.DeclareStateOutputPort(f"targets_{joint}", index)
+            for joint, index in zip(JOINT_TYPES, self._targets)]
+        self._k_port = self.DeclareStateOutputPort("k_vector", self._k)
+        if update_period_s is not None:
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                period_sec=update_period_s, offset_sec=update_period_s,
+                update=self._Update)
+        for t in sorted(set(command_times)):
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                period_sec=_ONCE, offset_sec=float(t), update=self._Update)
+
+    # --- Ports. ---
+
+    def get_command_input_port(self):
+        return self._command_port
+
+    def get_stride_adjustment_input_port(self):
+        return self._adjustment_port
+
+    def get_targets_output_port(self, k: int):
+        """The targets of unit k (JOINT_TYPES[k])."""
+        return self._targets_ports[k]
+
+    def get_k_vector_output_port(self):
+        return self._k_port
+
+    # --- Queries. ---
+
+    @property
+    def gaits(self) -> typing.List[str]:
+        """The gaits whose libraries and networks are loaded."""
+        return list(self._libraries)
+
+    def Library(self, gait: str) -> KLibrary:
+        """The k-library of ``gait``, if the commander loaded it."""
+        return self._libraries[GetGait(gait).name]
+
+    def Gait(self, context) -> str:
+        """The gait in force in ``context`` (the commander's own context)."""
+        return GaitName(context.get_discrete_state(self._k).get_value()[0])
+
+    def KVector(self, context) -> dict:
+        """The k vector in force: gait, commanded speed, stride speed and
+        speed difference."""
+        k = context.get_discrete_state(self._k).get_value()
+        return {"gait": GaitName(k[0]), "command_mps": float(k[1]),
+                "stride_mps": float(k[2]),
+                "speed_difference_mps": float(k[3])}
+
+    # --- The update. ---
+
+    def Step(self, t: float, command, adjustment, k_vector, seen, targets):
+        """One event (pure): the new k vector, seen adjustment and targets.
+
+        A gait or speed command is applied first, then a changed stride
+        adjustment (as the supervisor ticks after the command at the same
+        time).
+        """
+        c = self._config
+        gait = GaitName(k_vector[0])
+        command_mps, stride, difference = (float(v) for v in k_vector[1:])
+        new_gait = GaitName(command[0])
+        new_speed = float(command[1])
+        targets = list(targets)
+        if new_gait != gait:
+            if new_gait not in self._libraries:
+                raise RuntimeError(
+                    f"CpgCommander: gait {new_gait!r} was not loaded (pass "
+                    f"it in ``gaits`` when building)")
+            library = self._libraries[new_gait]
+            lo, hi = library.speed_range
+            speed_changed = new_speed != command_mps
+            command_mps = float(np.clip(new_speed, lo, hi))
+            stride = command_mps if speed_changed else float(
+                np.clip(stride, lo, hi))
+            gait = new_gait
+            network = PackNetwork(self._networks[gait], library.period)
+            offsets = GetGait(gait).phase_offsets
+            a, b = self._Coefficients(gait, stride, difference)
+            targets = [Retarget(P, t, c.transition_s,
+                                StackedCoefficients(a[k], b[k]), offsets,
+                                network) for k, P in enumerate(targets)]
+        elif new_speed != command_mps:
+            command_mps = new_speed
+            stride = self._ClipSpeed(gait, new_speed)
+            a, b = self._Coefficients(gait, stride, difference)
+            targets = [Retarget(P, t, c.transition_s,
+                                StackedCoefficients(a[k], b[k]))
+                       for k, P in enumerate(targets)]
+        boost, new_difference = (float(v) for v in adjustment)
+        if boost != seen[0] or new_difference != seen[1]:
+            seen = np.array([boost, new_difference])
+            stride = self._ClipSpeed(gait, command_mps + boost)
+            difference = new_difference
+            a, b = self._Coefficients(gait, stride, difference)
+            targets = [Retarget(P, t, self._stride_transition_s,
+                                StackedCoefficients(a[k], b[k]))
+                       for k, P in enumerate(targets)]
+        k_vector = np.array([GaitIndex(gait), command_mps, stride,
+                             difference])
+        return k_vector, np.asarray(seen, dtype=float), targets
+
+    def _ClipSpeed(self, gait, speed):
+        lo, hi = self._libraries[gait].speed_range
+        return float(np.clip(speed, lo, hi))
+
+    def _Coefficients(self, gait, stride, difference):
+        return LibraryCoefficients(
+            self._libraries[gait], stride, self._config.step_height_m,
+            difference, self._config.interpolate_library)
+
+    def _Update(self, context, discrete_state):
+        adjustment = (self._adjustment_port.Eval(context)
+                      if self._adjustment_port.HasValue(context)
+                      else np.zeros(2))
+        k_vector, seen, targets = self.Step(
+            context.get_time(), self._command_port.Eval(context), adjustment,
+            context.get_discrete_state(self._k).get_value(),
+            context.get_discrete_state(self._seen).get_value(),
+            [context.get_discrete_state(i).get_value()
+             for i in self._targets])
+        discrete_state.get_mutable_vector(self._k).SetFromVector(k_vector)
+        discrete_state.get_mutable_vector(self._seen).SetFromVector(seen)
+        for index, P in zip(self._targets, targets):
+            discrete_state.get_mutable_vector(index).SetFromVector(P)
