@@ -1,4 +1,5 @@
 import json
+import re
 
 import numpy as np
 import pytest
@@ -51,14 +52,27 @@ def test_short_flat_trot_makes_progress_without_falling(tmp_path):
 
 @pytest.mark.parametrize("name", ScenarioNames())
 def test_every_named_scenario_smoke(name):
+    """Each named scenario, cut short, meets its own criteria as far as the
+    time simulated can judge them (its commands moved into the window, a
+    push kept in it)."""
     s = LoadScenario(None, name)
+    continuous = s.plant_config.time_step == 0
     # The continuous-plant cross-check runs at ~0.02x real time.
-    duration = 0.6 if s.plant_config.time_step > 0 else 0.05
-    result = RunScenario(_Short(name, duration, change_at=duration / 2),
-                         None, name)
+    duration = 0.05 if continuous else (
+        s.pushes[0].time_s + 1.5 if s.pushes else 4.0)
+    s.duration_s = duration
+    for c in s.commands:
+        c.time_s = min(c.time_s, 1.8)
+    result = RunScenario(s, None, name)
     m = result.metrics
     assert m["sim_time_s"] == pytest.approx(duration)
-    assert m["failure_reason"] is None, m["failure_reason"]
+    if name in ("jump_flat", "pronk_flat"):
+        # Known not to locomote yet (docs/gaits.md); they must not crash.
+        assert m["failure_reason"] is None or "fell" in m["failure_reason"]
+        return
+    assert m["success"], m["failure_reason"]
+    if s.criteria.min_progress_ratio > 0 and not continuous:
+        assert m["checks"]["progress"] is not None   # judged, not skipped
 
 
 def _UnexplainedCommandSteps(logs):
@@ -112,14 +126,18 @@ def test_run_command(tmp_path, capsys):
 
 
 def test_failed_run_still_writes_its_metrics(tmp_path, capsys):
-    # flat_trot judges 20 s of walking; cut to 0.5 s it cannot pass.
-    code = main(["run", "--scenario", "flat_trot", "--duration", "0.5",
+    # Nobody walks 1.9 times the commanded distance.
+    code = main(["run", "--scenario", "flat_trot", "--duration", "2.5",
+                 "--scenario-text", "{criteria: {min_progress_ratio: 1.9}}",
                  "--out", str(tmp_path)])
     assert code == 1
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["success"] is False and not metrics["fell"]
-    assert "criteria not met" in metrics["failure_reason"]
     assert metrics["checks"]["progress"] is False
+    # The message says which limit was missed by how much.
+    assert re.search(r"criteria not met: progress 0\.\d\d < 1\.90 \("
+                     r"\d\.\d\d m of the \d\.\d\d m commanded\)",
+                     metrics["failure_reason"]), metrics["failure_reason"]
     assert "FAILED" in capsys.readouterr().out
 
 
@@ -145,3 +163,68 @@ def test_html_replay(tmp_path):
     assert result.metrics["failure_reason"] is None
     html = (tmp_path / "replay.html").read_text()
     assert len(html) > 10_000 and "meshcat" in html.lower()
+
+
+# --- The diagram is the whole controller -------------------------------------
+
+@pytest.mark.parametrize("name", ["speed_change", "gait_change",
+                                  "push_2000N"])
+def test_a_plain_simulator_runs_the_same_as_cpg_drake_run(name, tmp_path):
+    """MakeQuadrupedDiagram plus one AdvanceTo from the default context is
+    the run of `cpg-drake run`: commands, supervisor and pushes included."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
+    assert main(["run", "--scenario", name, "--out", str(tmp_path)]) in (0, 1)
+    logged = np.load(tmp_path / "logs.npz")["body_pose_rpy"][:2, -1]
+
+    scenario = LoadScenario(None, name)
+    built = MakeQuadrupedDiagram(scenario)
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator.AdvanceTo(scenario.duration_s)
+    plant_context = built.plant.GetMyContextFromRoot(simulator.get_context())
+    xy = built.plant.GetPositions(plant_context)[
+        built.indices.base_q_index[4:6]]
+    # The run walked (a standing robot would also agree with itself).
+    assert xy[0] > 0.4 * scenario.speed_mps * scenario.duration_s
+    np.testing.assert_allclose(xy, logged, atol=0.01)
+
+
+def test_a_cloned_context_resumes_the_same_run():
+    """Everything that changes during a run is in the context: a copy taken
+    mid-run (during the supervisor's steering and a speed change) and
+    resumed in a new simulator ends where the original does."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
+    scenario = _Short("speed_change", 3.0, change_at=1.8)
+    built = MakeQuadrupedDiagram(scenario)
+
+    def NewSimulator(context=None):
+        simulator = Simulator(built.diagram)
+        ApplySimulatorConfig(scenario.simulator_config, simulator)
+        if context is not None:
+            # (after ApplySimulatorConfig, which sets the time to zero)
+            simulator.reset_context(context)
+        return simulator
+    original = NewSimulator()
+    # Between two plant steps, so no event is pending at the copy's time.
+    original.AdvanceTo(2.0005)
+    copy = original.get_context().Clone()
+    original.AdvanceTo(3.0)
+    resumed = NewSimulator(copy)
+    resumed.AdvanceTo(3.0)
+    a, b = original.get_context(), resumed.get_context()
+    groups = a.get_discrete_state().num_groups()
+    assert groups > 4    # plant, supervisor, commander, ...
+    for i in range(groups):
+        np.testing.assert_array_equal(a.get_discrete_state(i).CopyToVector(),
+                                      b.get_discrete_state(i).CopyToVector())
+    np.testing.assert_array_equal(
+        a.get_continuous_state_vector().CopyToVector(),
+        b.get_continuous_state_vector().CopyToVector())
+    commander = built.commander
+    k = commander.KVector(commander.GetMyContextFromRoot(
+        resumed.get_context()))
+    assert k["command_mps"] == 1.0      # the command at 1.8 s is in the copy

@@ -7,39 +7,36 @@ import typing
 
 import numpy as np
 
-from cpg_drake.validation import Join, RequireNumber
+from cpg_drake.config_fields import Field, ValidateFields
 
 
 @dataclasses.dataclass
 class CriteriaConfig:
     """What counts as success, beyond finishing without a fall.
 
-    Attributes:
-        min_progress_ratio: Forward progress at least this fraction of
-            speed_mps × duration_s (issue 4's trials use 0.8).
-        max_lateral_drift_per_10m: Lateral drift limit, m per 10 m walked
-            (None: not checked).
-        check_push_recovery: Judge the roll recovery after each push.
-        push_recovery_roll_deg, push_recovery_time_s: After each push ends,
-            |roll| must be back under the limit within the time and stay
-            there.
+    Progress is the distance walked over the distance the commanded speed
+    profile asks for in the time simulated (the start-up ramp and the speed
+    commands included, ``CommandedDistance``). A criterion the time
+    simulated cannot judge (e.g. a recovery window past the end of the run)
+    is reported as not judged and does not fail the run.
     """
 
-    min_progress_ratio: float = 0.0
-    max_lateral_drift_per_10m: typing.Optional[float] = None
-    check_push_recovery: bool = True
-    push_recovery_roll_deg: float = 5.0
-    push_recovery_time_s: float = 3.0
+    min_progress_ratio: float = Field(0.0, "least distance walked over "
+                                      "the commanded distance (0: not "
+                                      "checked)", unit="", ge=0, le=2)
+    max_lateral_drift_per_10m: typing.Optional[float] = Field(
+        None, "largest lateral drift per 10 m walked (null: not checked)",
+        unit="m", gt=0)
+    check_push_recovery: bool = Field(True, "judge the roll recovery after "
+                                      "each push")
+    push_recovery_roll_deg: float = Field(5.0, "|roll| the body must be "
+                                          "back under after a push", gt=0)
+    push_recovery_time_s: float = Field(3.0, "time allowed for that after "
+                                        "the push ends", gt=0)
 
     def Validate(self, prefix: str = "criteria") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        RequireNumber(self.min_progress_ratio,
-                      Join(prefix, "min_progress_ratio"), ge=0, le=2)
-        if self.max_lateral_drift_per_10m is not None:
-            RequireNumber(self.max_lateral_drift_per_10m,
-                          Join(prefix, "max_lateral_drift_per_10m"), gt=0)
-        for name in ("push_recovery_roll_deg", "push_recovery_time_s"):
-            RequireNumber(getattr(self, name), Join(prefix, name), gt=0)
+        ValidateFields(self, prefix)
 
 
 def BaseMetrics(scenario, name: str) -> dict:
@@ -65,8 +62,42 @@ def BaseMetrics(scenario, name: str) -> dict:
     }
 
 
+def CommandedSpeed(scenario, t):
+    """The body speed (m/s) the scenario commands at times t: 0 at start,
+    the start-up ramp to ``speed_mps`` over ``cpg.startup_s``, then each
+    speed command blended in over ``cpg.transition_s`` (the smoothstep
+    3u² - 2u³ of the CPG's coefficient blends)."""
+    t = np.asarray(t, dtype=float)
+
+    def Step(t0, duration):
+        if duration <= 0:
+            return (t >= t0).astype(float)
+        u = np.clip((t - t0) / duration, 0.0, 1.0)
+        return u * u * (3.0 - 2.0 * u)
+
+    speed = scenario.speed_mps * Step(0.0, scenario.cpg.startup_s)
+    current = scenario.speed_mps
+    for c in sorted(scenario.commands, key=lambda c: c.time_s):
+        if c.speed_mps is None:
+            continue
+        speed = speed + (c.speed_mps - current) * Step(
+            c.time_s, scenario.cpg.transition_s)
+        current = c.speed_mps
+    return speed
+
+
+def CommandedDistance(scenario, t_end: float, dt: float = 0.005) -> float:
+    """∫ CommandedSpeed over [0, t_end] (m)."""
+    if t_end <= 0:
+        return 0.0
+    t = np.linspace(0.0, t_end, max(2, int(round(t_end / dt)) + 1))
+    v = CommandedSpeed(scenario, t)
+    return float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)))
+
+
 def ComputeMetrics(scenario, logs, push_intervals=()):
-    """Walking metrics from the logs (see the README for definitions)."""
+    """Walking metrics from the logs (see docs/metrics.md for their
+    definitions)."""
     t = logs["t"]
     m = {}
     if t.size < 2:
@@ -81,23 +112,25 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
     steady = (float((x[-1] - x[k]) / (t[-1] - t[k]))
               if t[-1] - t[k] > 1.0 else None)
     drift = float(abs(y[-1] - y[0]))
-    expected = scenario.speed_mps * scenario.duration_s
+    commanded = CommandedDistance(scenario, float(t[-1]))
     m.update({
         "distance_m": distance,
+        "commanded_distance_m": commanded,
         "mean_speed_mps": distance / sim_time if sim_time > 0 else 0.0,
         "steady_speed_mps": steady,
         "lateral_drift_m": drift,
         "lateral_drift_per_10m": (10.0 * drift / distance
                                   if distance > 0.5 else None),
-        "progress_ratio": distance / expected if expected > 0 else None,
+        "progress_ratio": (distance / commanded if commanded > 0.05
+                           else None),
         "max_abs_roll_deg": float(np.degrees(np.max(np.abs(rpy[0])))),
         "max_abs_pitch_deg": float(np.degrees(np.max(np.abs(rpy[1])))),
         "final_yaw_deg": float(np.degrees(rpy[2, -1])),
         "mean_body_height_m": float(np.mean(z)),
     })
     recoveries = []
+    limit = math.radians(scenario.criteria.push_recovery_roll_deg)
     for start, end in push_intervals:
-        limit = math.radians(scenario.criteria.push_recovery_roll_deg)
         after = t >= end
         if not np.any(after):
             recoveries.append(None)
@@ -110,31 +143,78 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
         m["push_impulses_Ns"] = [p.force_N * p.duration_s
                                  for p in scenario.pushes]
         m["roll_recovery_time_s"] = recoveries
+        # Whether |roll| was still over the limit at the last sample.
+        m["roll_over_limit_at_end"] = bool(abs(rpy[0, -1]) >= limit)
         m["max_abs_roll_during_push_deg"] = float(np.degrees(np.max(
             np.abs(rpy[0][t >= push_intervals[0][0]])))) if t[-1] >= \
             push_intervals[0][0] else None
     return m
 
 
-def Criteria(scenario, metrics: dict, completed: bool) -> dict:
-    """The success checks and whether each passed."""
+def Criteria(scenario, metrics: dict, completed: bool):
+    """The success checks: name -> True (met), False (missed) or None (not
+    judged: the run was too short to say), and name -> a message saying
+    what was measured against which limit."""
     c = scenario.criteria
-    checks = {"completed_without_fall": completed and not metrics["fell"]}
+    checks, notes = {}, {}
+    checks["completed_without_fall"] = bool(completed and
+                                            not metrics["fell"])
+    notes["completed_without_fall"] = (
+        "completed" if checks["completed_without_fall"] else
+        metrics.get("failure_reason") or "did not complete")
     if c.min_progress_ratio > 0:
         ratio = metrics.get("progress_ratio")
-        checks["progress"] = ratio is not None and \
-            ratio >= c.min_progress_ratio
+        commanded = metrics.get("commanded_distance_m")
+        if ratio is None:
+            checks["progress"] = None
+            notes["progress"] = "not judged: no commanded distance yet"
+        else:
+            checks["progress"] = bool(ratio >= c.min_progress_ratio)
+            notes["progress"] = (
+                f"progress {ratio:.2f} {'>=' if checks['progress'] else '<'}"
+                f" {c.min_progress_ratio:.2f} ({metrics['distance_m']:.2f} m"
+                f" of the {commanded:.2f} m commanded)")
     if c.max_lateral_drift_per_10m is not None:
         drift = metrics.get("lateral_drift_per_10m")
-        checks["lateral_drift"] = drift is not None and \
-            drift <= c.max_lateral_drift_per_10m
+        if drift is None:
+            checks["lateral_drift"] = None
+            notes["lateral_drift"] = ("not judged: walked less than "
+                                      "0.5 m")
+        else:
+            checks["lateral_drift"] = bool(
+                drift <= c.max_lateral_drift_per_10m)
+            notes["lateral_drift"] = (
+                f"lateral drift {drift:.2f} "
+                f"{'<=' if checks['lateral_drift'] else '>'} "
+                f"{c.max_lateral_drift_per_10m:g} m per 10 m")
     recoveries = (metrics.get("roll_recovery_time_s", [])
                   if c.check_push_recovery else [])
+    sim_time = metrics["sim_time_s"]
     for n, rec in enumerate(recoveries):
+        name = f"push_{n}_roll_recovered"
         start, end = metrics["push_intervals_s"][n]
-        if start >= metrics["sim_time_s"]:
+        window = end + c.push_recovery_time_s
+        if start >= sim_time:
             continue  # the run ended before this push: nothing to judge
-        settled = metrics["sim_time_s"] >= end + c.push_recovery_time_s
-        checks[f"push_{n}_roll_recovered"] = bool(
-            rec is not None and settled and rec <= c.push_recovery_time_s)
-    return checks
+        if rec is not None and rec > c.push_recovery_time_s:
+            checks[name] = False
+            notes[name] = (f"|roll| back under "
+                           f"{c.push_recovery_roll_deg:g} deg after "
+                           f"{rec:.2f} s > {c.push_recovery_time_s:g} s")
+        elif rec is None or (sim_time < window and
+                             metrics.get("roll_over_limit_at_end")):
+            # Still rolling (or the push not over) when the run ended,
+            # with time left in the window: cannot say.
+            checks[name] = None
+            notes[name] = (f"not judged: the run ended {window - sim_time:.2f}"
+                           f" s before the {c.push_recovery_time_s:g} s "
+                           f"recovery window did")
+        else:
+            checks[name] = True
+            notes[name] = (f"|roll| back under "
+                           f"{c.push_recovery_roll_deg:g} deg {rec:.2f} s "
+                           f"after the push"
+                           + ("" if sim_time >= window else
+                              f" (judged on the {sim_time - end:.2f} s "
+                              f"simulated after it)"))
+    return checks, notes

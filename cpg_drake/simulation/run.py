@@ -80,13 +80,15 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
                                   if sim_wall > 0 else 0.0)
     if metrics["failure_reason"] is None and not completed:
         metrics["failure_reason"] = "did not complete"
-    checks = Criteria(scenario, metrics, completed)
+    checks, notes = Criteria(scenario, metrics, completed)
     metrics["checks"] = checks
+    metrics["check_notes"] = notes
+    metrics["not_judged"] = [k for k, ok in checks.items() if ok is None]
     metrics["success"] = bool(metrics["failure_reason"] is None and
-                              all(checks.values()))
+                              all(ok is not False for ok in checks.values()))
     if metrics["failure_reason"] is None and not metrics["success"]:
-        failed = [k for k, ok in checks.items() if not ok]
-        metrics["failure_reason"] = f"criteria not met: {failed}"
+        failed = [notes[k] for k, ok in checks.items() if ok is False]
+        metrics["failure_reason"] = "criteria not met: " + "; ".join(failed)
     if out is not None:
         _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html)
     return RunResult(metrics=metrics, built=built, simulator=simulator,
