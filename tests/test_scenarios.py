@@ -34,7 +34,7 @@ def test_scenario_text_overrides_and_round_trips():
 @pytest.mark.parametrize("text, message", [
     ("{speed: 1}", "speed"),                          # unknown key
     ("{cpg: {gaitt: trot}}", "gaitt"),                # nested unknown key
-    ("{duration_s: long}", "could not convert"),      # wrong type
+    ("{duration_s: long}", "duration_s = .long.: expected a number"),
     ("{duration_s: -1}", "duration_s = -1.0 is out of range"),
     ("{duration_s: 0}", "duration_s"),
     ("{speed_mps: 3.0}", "speed_mps = 3.0 .*k-library range"),

@@ -14,6 +14,7 @@ import typing
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from cpg_drake.config_fields import Field
 from cpg_drake.cpg.gaits import GAITS, GetGait
 
 # The gait of a command vector is its index in this tuple.
@@ -38,16 +39,15 @@ def GaitName(index) -> str:
 class CommandEvent:
     """A run-time change of speed and/or gait at ``time_s``.
 
-    Attributes:
-        time_s: When it takes effect (s).
-        speed_mps: The new commanded body speed (None: keep it).
-        gait: The new gait (None: keep it); the network, leg offsets,
-            period and coefficients blend over ``cpg.transition_s``.
+    A new gait blends its network, leg offsets, period and coefficients in
+    over ``cpg.transition_s``.
     """
 
-    time_s: float = 0.0
-    speed_mps: typing.Optional[float] = None
-    gait: typing.Optional[str] = None
+    time_s: float = Field(0.0, "when it takes effect", ge=0)
+    speed_mps: typing.Optional[float] = Field(
+        None, "the new commanded body speed (null: keep it)")
+    gait: typing.Optional[str] = Field(None, "the new gait (null: keep it)",
+                                       choices=tuple(GAITS))
 
 
 class CommandSource(LeafSystem):

@@ -37,7 +37,7 @@ from cpg_drake.cpg.params import (CpgParams, MakeTargets, PackNetwork,
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 from cpg_drake.robot.klibrary import KLibrary, LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES
-from cpg_drake.validation import Join, RequireChoice, RequireNumber
+from cpg_drake.config_fields import Field, ValidateFields
 
 # Legs on each side, for steering (indices into LEGS = LF, RF, LH, RH).
 LEFT_LEGS = [0, 2]
@@ -51,43 +51,32 @@ _ONCE = 1e9
 class CpgConfig:
     """The CPG units and the leg motions they run.
 
-    Attributes:
-        gait: A Table I gait.
-        network: "trained" (shipped RTRL network) or "constructed".
-        step_height_m: Swing height, the second entry of k.
-        regulation_gain: c of Eq. 5.
-        reflex_gain_floor: Smallest neuron-to-output gain |κ| (rad). The
-            hip roll pattern is nearly constant (|a_1| < 0.01), so its κ is
-            the floor; 0.2 keeps a 0.3 rad reflex step within ~1.5 of the
-            neurons' unit cycle.
-        transition_s: Blending time of run-time speed/gait changes.
-        startup_s: The speed ramps from 0 to ``speed_mps`` over this time.
-        interpolate_library: Bilinear interpolation between k-library
-            entries (False: the nearest entry, as in the paper).
+    The hip roll pattern is nearly constant (|a_1| < 0.01), so its κ is
+    ``reflex_gain_floor``; 0.2 keeps a 0.3 rad reflex step within ~1.5 of
+    the neurons' unit cycle.
     """
 
-    gait: str = "trot"
-    network: str = "trained"
-    step_height_m: float = 0.08
-    regulation_gain: float = 2.0
-    reflex_gain_floor: float = 0.2
-    transition_s: float = 1.0
-    startup_s: float = 1.5
-    interpolate_library: bool = True
+    gait: str = Field("trot", "the Table I gait", choices=GAIT_NAMES)
+    network: str = Field("trained", "the shipped RTRL network or the "
+                         "constructed one", choices=("trained", "constructed"))
+    step_height_m: float = Field(0.08, "swing height, the second entry of "
+                                 "the k vector", gt=0)
+    regulation_gain: float = Field(2.0, "c of Eq. 5", unit="", ge=0)
+    reflex_gain_floor: float = Field(0.2, "smallest neuron-to-output gain "
+                                     "|κ| (rad)", unit="rad", gt=0)
+    transition_s: float = Field(1.0, "blend time of run-time speed and "
+                                "gait commands", ge=0)
+    startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
+                             "to speed_mps", ge=0)
+    interpolate_library: bool = Field(True, "interpolate between k-library "
+                                      "entries (false: the nearest, as in "
+                                      "the paper)")
 
     def Validate(self, prefix: str = "cpg") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``);
         the speed and step height are checked against the gait's k-library
         by the scenario, which knows the speeds."""
-        RequireChoice(self.gait, Join(prefix, "gait"), GAIT_NAMES)
-        RequireChoice(self.network, Join(prefix, "network"),
-                      ("trained", "constructed"))
-        for name in ("regulation_gain", "transition_s", "startup_s"):
-            RequireNumber(getattr(self, name), Join(prefix, name), ge=0)
-        RequireNumber(self.reflex_gain_floor,
-                      Join(prefix, "reflex_gain_floor"), gt=0)
-        RequireNumber(self.step_height_m, Join(prefix, "step_height_m"),
-                      gt=0)
+        ValidateFields(self, prefix)
 
 
 def LibraryCoefficients(library: KLibrary, speed: float, step_height: float,

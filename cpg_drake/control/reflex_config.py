@@ -6,7 +6,7 @@ field under ``reflexes``, and each module can be switched off.
 import dataclasses
 import typing
 
-from cpg_drake.validation import Join, RequireChoice, RequireNumber
+from cpg_drake.config_fields import Field, Join, RequireNumber, ValidateFields
 
 
 @dataclasses.dataclass
@@ -28,15 +28,27 @@ class RpyBalanceConfig:
     touchdown).
     """
 
-    enabled: bool = True
-    k_rpy: float = 3.0
-    correct_yaw: bool = False
-    retract_gain: float = 1.0
-    stance_legs_only: bool = False
-    reflex_time_s: float = 0.02
-    max_foot_speed_mps: float = 10.0
-    deadband_deg: float = 0.3
-    max_error_deg: float = 25.0
+    enabled: bool = Field(True, "switch the RPY balance module on")
+    k_rpy: float = Field(3.0, "k_rpy of Eq. 6", unit="", gt=0)
+    correct_yaw: bool = Field(False, "include the heading (yaw 0) in "
+                              "R_desired")
+    retract_gain: float = Field(1.0, "scale of the foot-up (retracting) "
+                                "part of the reflex", unit="", ge=0, le=1)
+    stance_legs_only: bool = Field(False, "leave the swinging legs alone")
+    reflex_time_s: float = Field(0.02, "T_reflex of Eq. 6", gt=0)
+    max_foot_speed_mps: float = Field(10.0, "cap on each foot's reflex "
+                                      "speed", gt=0)
+    deadband_deg: float = Field(0.3, "attitude error below which the "
+                                "module is off", ge=0)
+    max_error_deg: float = Field(25.0, "attitude error above which the "
+                                 "module is off (the body balance "
+                                 "module's range)", gt=0)
+
+    def Validate(self, prefix: str = "reflexes.rpy") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+        RequireNumber(self.deadband_deg, Join(prefix, "deadband_deg"), ge=0,
+                      lt=self.max_error_deg)
 
 
 @dataclasses.dataclass
@@ -51,26 +63,44 @@ class CollisionConfig:
     also be mostly sideways, |F_horizontal| > ``min_horizontal_ratio`` F_z
     (in W): on level ground the friction cone keeps that ratio under μ
     (0.7), so scuffing the ground or landing early is not a collision,
-    while the face or edge of a bar pushes the foot back. With ``constant_speed_mps`` set, the paper's
-    variant for noisy force readings is used: r = J⁻¹ v F̂ with the constant
-    speed v along the force direction F̂. ``direction``: "force" (the paper:
-    along the reaction force) or "lift" (default, beyond the paper: the
-    same speed, straight up in W), which clears a bar without pulling the
-    foot back (the force off a bar's face points backward, and the foot
-    then lands short under a body that pitches over it).
+    while the face or edge of a bar pushes the foot back. With
+    ``constant_speed_mps`` set, the paper's variant for noisy force readings
+    is used: r = J⁻¹ v F̂ with the constant speed v along the force
+    direction F̂. ``direction``: "force" (the paper: along the reaction
+    force) or "lift" (default, beyond the paper: the same speed, straight up
+    in W), which clears a bar without pulling the foot back (the force off a
+    bar's face points backward, and the foot then lands short under a body
+    that pitches over it).
     """
 
-    enabled: bool = True
-    k_vs: float = 3000.0
-    reflex_time_s: float = 0.05
-    force_threshold_N: float = 40.0
-    hold_s: float = 0.08
-    min_horizontal_ratio: float = 0.8
-    liftoff_margin: float = 0.2
-    touchdown_margin: float = 0.25
-    direction: str = "lift"
-    constant_speed_mps: typing.Optional[float] = None
-    max_foot_speed_mps: float = 3.0
+    enabled: bool = Field(True, "switch the collision module on")
+    k_vs: float = Field(3000.0, "virtual-spring stiffness k_vs of Eq. 7",
+                        unit="N/m", gt=0)
+    reflex_time_s: float = Field(0.05, "T_reflex of Eq. 7", gt=0)
+    force_threshold_N: float = Field(40.0, "contact force on a swinging "
+                                     "foot that counts as a collision",
+                                     gt=0)
+    hold_s: float = Field(0.08, "how long a collision reflex lasts", gt=0)
+    min_horizontal_ratio: float = Field(
+        0.8, "|F_horizontal| / F_z above which the force counts as "
+        "sideways (a bar's face, not the ground)", unit="", ge=0)
+    liftoff_margin: float = Field(0.2, "first fraction of the swing not "
+                                  "checked", unit="", ge=0, lt=1)
+    touchdown_margin: float = Field(0.25, "last fraction of the swing not "
+                                    "checked", unit="", ge=0, lt=1)
+    direction: str = Field("lift", "move the foot along the force (the "
+                           "paper) or straight up", choices=("force", "lift"))
+    constant_speed_mps: typing.Optional[float] = Field(
+        None, "the paper's constant reflex speed instead of F/(k_vs "
+        "T_reflex)", gt=0)
+    max_foot_speed_mps: float = Field(3.0, "cap on each foot's reflex "
+                                      "speed", gt=0)
+
+    def Validate(self, prefix: str = "reflexes.collision") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+        RequireNumber(self.touchdown_margin, Join(prefix, "touchdown_margin"),
+                      ge=0, lt=1 - self.liftoff_margin)
 
 
 @dataclasses.dataclass
@@ -100,22 +130,37 @@ class BodyBalanceConfig:
     ``release_s``.
     """
 
-    enabled: bool = True
-    mode: str = "capture"
-    delta_y_m: float = 0.20
-    capture_gain: float = 1.0
-    com_height_m: float = 0.62
-    reflex_time_s: float = 0.02
-    roll_threshold_deg: float = 15.0
-    pitch_threshold_deg: float = 30.0
-    lateral_accel_threshold_mps2: float = 7.0
-    lateral_speed_threshold_mps: float = 0.8
-    accel_filter_s: float = 0.04
-    hold_s: float = 0.5
-    release_speed_mps: float = 0.2
-    max_active_s: float = 3.0
-    release_s: float = 0.4
-    swing_legs_only: bool = True
+    enabled: bool = Field(True, "switch the body balance module on")
+    mode: str = Field("capture", "the paper's fixed half-width step or the "
+                      "capture-point step", choices=("capture", "fixed"))
+    delta_y_m: float = Field(0.20, "Δy of Eq. 8 (fixed mode), the cap of "
+                             "the capture step", gt=0)
+    capture_gain: float = Field(1.0, "scale of the capture-point step",
+                                unit="", gt=0)
+    com_height_m: float = Field(0.62, "h of the capture point v √(h/g)",
+                                gt=0)
+    reflex_time_s: float = Field(0.02, "T_reflex of Eq. 8", gt=0)
+    roll_threshold_deg: float = Field(15.0, "roll that triggers the module",
+                                      gt=0)
+    pitch_threshold_deg: float = Field(30.0, "pitch that triggers the "
+                                       "module", gt=0)
+    lateral_accel_threshold_mps2: float = Field(
+        7.0, "lateral body acceleration that triggers the module", gt=0)
+    lateral_speed_threshold_mps: float = Field(
+        0.8, "lateral body speed that triggers the module", gt=0)
+    accel_filter_s: float = Field(0.04, "time constant of the acceleration "
+                                  "filter", gt=0)
+    hold_s: float = Field(0.5, "shortest activation", gt=0)
+    release_speed_mps: float = Field(0.2, "lateral speed under which the "
+                                     "capture step is released", gt=0)
+    max_active_s: float = Field(3.0, "longest activation", gt=0)
+    release_s: float = Field(0.4, "time over which a step is released",
+                             ge=0)
+    swing_legs_only: bool = Field(True, "only swinging legs take the step")
+
+    def Validate(self, prefix: str = "reflexes.body_balance") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
 
 
 @dataclasses.dataclass
@@ -129,55 +174,19 @@ class ReflexConfig:
     r/λ ≈ r × 20 ms in the commanded angle.
     """
 
-    rate_hz: float = 200.0
-    jacobian_damping: float = 0.05
-    max_joint_rate_rad_s: float = 200.0
-    rpy: RpyBalanceConfig = dataclasses.field(
-        default_factory=RpyBalanceConfig)
-    collision: CollisionConfig = dataclasses.field(
-        default_factory=CollisionConfig)
-    body_balance: BodyBalanceConfig = dataclasses.field(
-        default_factory=BodyBalanceConfig)
+    rate_hz: float = Field(200.0, "rate of the state analysis and the "
+                           "reflexes", ge=10, le=5000)
+    jacobian_damping: float = Field(0.05, "damping of the leg Jacobians' "
+                                    "inverse", unit="m", ge=0)
+    max_joint_rate_rad_s: float = Field(200.0, "cap on every module's joint "
+                                        "rates", gt=0)
+    rpy: RpyBalanceConfig = Field(factory=RpyBalanceConfig,
+                                  doc="RPY balance (Eq. 6)")
+    collision: CollisionConfig = Field(factory=CollisionConfig,
+                                       doc="collision (Eq. 7)")
+    body_balance: BodyBalanceConfig = Field(factory=BodyBalanceConfig,
+                                            doc="body balance (Eq. 8)")
 
     def Validate(self, prefix: str = "reflexes") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        def Field(name):
-            return Join(prefix, name)
-
-        RequireNumber(self.rate_hz, Field("rate_hz"), ge=10, le=5000)
-        RequireNumber(self.max_joint_rate_rad_s,
-                      Field("max_joint_rate_rad_s"), gt=0)
-        RequireNumber(self.jacobian_damping, Field("jacobian_damping"), ge=0)
-        r = self.rpy
-        for name in ("k_rpy", "reflex_time_s", "max_error_deg",
-                     "max_foot_speed_mps"):
-            RequireNumber(getattr(r, name), Field(f"rpy.{name}"), gt=0)
-        RequireNumber(r.retract_gain, Field("rpy.retract_gain"), ge=0, le=1)
-        RequireNumber(r.deadband_deg, Field("rpy.deadband_deg"), ge=0,
-                      lt=r.max_error_deg)
-        c = self.collision
-        RequireChoice(c.direction, Field("collision.direction"),
-                      ("force", "lift"))
-        for name in ("k_vs", "reflex_time_s", "force_threshold_N", "hold_s",
-                     "max_foot_speed_mps"):
-            RequireNumber(getattr(c, name), Field(f"collision.{name}"), gt=0)
-        RequireNumber(c.min_horizontal_ratio,
-                      Field("collision.min_horizontal_ratio"), ge=0)
-        RequireNumber(c.liftoff_margin, Field("collision.liftoff_margin"),
-                      ge=0)
-        RequireNumber(c.touchdown_margin, Field("collision.touchdown_margin"),
-                      ge=0, lt=1 - c.liftoff_margin)
-        if c.constant_speed_mps is not None:
-            RequireNumber(c.constant_speed_mps,
-                          Field("collision.constant_speed_mps"), gt=0)
-        b = self.body_balance
-        RequireChoice(b.mode, Field("body_balance.mode"),
-                      ("capture", "fixed"))
-        for name in ("delta_y_m", "capture_gain", "com_height_m",
-                     "reflex_time_s", "roll_threshold_deg",
-                     "pitch_threshold_deg", "lateral_accel_threshold_mps2",
-                     "lateral_speed_threshold_mps", "accel_filter_s",
-                     "hold_s", "release_speed_mps", "max_active_s"):
-            RequireNumber(getattr(b, name), Field(f"body_balance.{name}"),
-                          gt=0)
-        RequireNumber(b.release_s, Field("body_balance.release_s"), ge=0)
+        ValidateFields(self, prefix)

@@ -26,7 +26,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from cpg_drake.control.commands import GaitName
-from cpg_drake.validation import Join, RequireNumber
+from cpg_drake.config_fields import Field, ValidateFields
 
 
 @dataclasses.dataclass
@@ -43,22 +43,25 @@ class HeadingConfig:
     these values).
     """
 
-    enabled: bool = True
-    heading_gain_per_s: float = 5.0
-    line_gain_per_m: float = 0.2
-    max_heading_deg: float = 10.0
-    max_speed_difference_mps: float = 0.4
-    foot_spacing_m: float = 0.44
-    update_period_s: float = 0.1
-    transition_s: float = 0.2
+    enabled: bool = Field(True, "switch the heading loop on")
+    heading_gain_per_s: float = Field(5.0, "k_ψ: turn rate asked per rad "
+                                      "of heading error", gt=0)
+    line_gain_per_m: float = Field(0.2, "k_y: heading asked per m off the "
+                                   "walking line", gt=0)
+    max_heading_deg: float = Field(10.0, "largest heading asked to return "
+                                   "to the line", gt=0)
+    max_speed_difference_mps: float = Field(0.4, "largest right-minus-left "
+                                            "stride speed difference", gt=0)
+    foot_spacing_m: float = Field(0.44, "w: lateral distance between the "
+                                  "feet of the two sides", gt=0)
+    update_period_s: float = Field(0.1, "period of the supervisor (and of "
+                                   "the commander's look at it)", gt=0)
+    transition_s: float = Field(0.2, "blend time of a stride change",
+                                ge=0)
 
     def Validate(self, prefix: str = "heading") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        for name in ("heading_gain_per_s", "line_gain_per_m",
-                     "max_heading_deg", "max_speed_difference_mps",
-                     "foot_spacing_m", "update_period_s"):
-            RequireNumber(getattr(self, name), Join(prefix, name), gt=0)
-        RequireNumber(self.transition_s, Join(prefix, "transition_s"), ge=0)
+        ValidateFields(self, prefix)
 
 
 @dataclasses.dataclass
@@ -68,16 +71,17 @@ class SpeedControlConfig:
     and to the k-library's range. The supervisor (both loops) starts once
     the start-up speed ramp is over."""
 
-    enabled: bool = True
-    kp: float = 0.3
-    ki_per_s: float = 0.5
-    max_boost_mps: float = 0.3
-    filter_s: float = 0.5
+    enabled: bool = Field(True, "switch the speed loop on")
+    kp: float = Field(0.3, "proportional gain of the boost", unit="", ge=0)
+    ki_per_s: float = Field(0.5, "integral gain of the boost", ge=0)
+    max_boost_mps: float = Field(0.3, "largest stride speed added to the "
+                                 "command", ge=0)
+    filter_s: float = Field(0.5, "time constant of the measured-speed "
+                            "filter", ge=0)
 
     def Validate(self, prefix: str = "speed_control") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        for name in ("kp", "ki_per_s", "max_boost_mps", "filter_s"):
-            RequireNumber(getattr(self, name), Join(prefix, name), ge=0)
+        ValidateFields(self, prefix)
 
 
 # A new adjustment is sent only when it moves by more than these (m/s):

@@ -43,7 +43,7 @@ from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
 from cpg_drake.robot.kinematics import (DEFAULT_LEG_GEOMETRY, InverseKinematics,
                                   LegGeometry)
 from cpg_drake.resources import ModelsDir
-from cpg_drake.validation import Join, Require, RequireNumber
+from cpg_drake.config_fields import Field, Join, Require, ValidateFields
 
 # CPG unit k drives joint JOINT_TYPES[k] of all four legs.
 JOINT_TYPES = ("hip_roll", "hip_pitch", "knee", "ankle")
@@ -104,61 +104,53 @@ def RegisterModelsPackage(parser: Parser) -> None:
 
 @dataclasses.dataclass
 class PdGains:
-    """Joint PD gains: τ = kp (q_d - q) + kd (v_d - v).
+    """Joint PD gains: τ = kp (q_d - q) + kd (v_d - v)."""
 
-    Attributes:
-        kp: Stiffness (N·m/rad), > 0.
-        kd: Damping (N·m·s/rad), >= 0.
-    """
+    kp: float = Field(3000.0, "stiffness", unit="N·m/rad", gt=0)
+    kd: float = Field(60.0, "damping", unit="N·m·s/rad", ge=0)
 
-    kp: float
-    kd: float
+    def Validate(self, prefix: str) -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
 
 
 @dataclasses.dataclass
 class RobotConfig:
     """Parameters of the robot model that a user may tweak.
 
-    Attributes:
-        hip_roll, hip_pitch, knee, ankle: PD gains of that joint type in all
-            four legs. A leg (≈10 kg) has about 0.5 kg·m² about the hip, so
-            kp = 3000 gives ≈ 12 Hz and kd = 60 a damping ratio ≈ 0.7; the
-            body load at stance (≈ 60-130 N·m at the knee) costs ≈ 1-2°.
-        pd_controlled: Set the PD gains (the default). Needs a discrete
-            plant solved by SAP (discrete_contact_approximation "sap",
-            "similar" or "lagged"). With False the actuators take torques on
-            the plant's actuation input port and any plant works (e.g.
-            close the loop with pydrake.systems.controllers.PidController
-            using QuadrupedIndices.ActuatedStateSelector()).
-        slider_stiffness: Shock-absorber spring (N/m). 40 kN/m compresses
-            ≈ 6.6 mm standing (≈ 363 N per foot after the preload) and
-            ≈ 16 mm on two feet in a trot, well within the 50 mm travel.
-        slider_damping: Shock-absorber damper (N·s/m); overrides the URDF.
-            800 N·s/m is ζ ≈ 0.3 with a quarter of the body (≈ 37 kg) on
-            the spring.
-        slider_preload: Spring force (N) with the slider fully extended,
-            holding the foot against the lower joint limit in swing.
-        friction: Coulomb friction of the robot's collision geometry (static
-            = dynamic). Drake combines two surfaces' μ as 2 μ1 μ2 / (μ1 + μ2),
-            so robot and terrain both at 0.7 give 0.7.
-        model_url: The model to parse; a user URDF must pass
-            `CheckQuadrupedModel`.
+    A leg (≈10 kg) has about 0.5 kg·m² about the hip, so kp = 3000 gives
+    ≈ 12 Hz and kd = 60 a damping ratio ≈ 0.7; the body load at stance
+    (≈ 60-130 N·m at the knee) costs ≈ 1-2°. The PD gains need a discrete
+    plant solved by SAP (discrete_contact_approximation "sap", "similar" or
+    "lagged"); with ``pd_controlled`` false the actuators take torques on
+    the plant's actuation input port and any plant works (the diagram then
+    closes the loop with a PidController). The 40 kN/m slider spring
+    compresses ≈ 6.6 mm standing and ≈ 16 mm on two feet in a trot, within
+    the 50 mm travel; 800 N·s/m is ζ ≈ 0.3 with a quarter of the body on
+    it. Drake combines two surfaces' μ as 2 μ1 μ2 / (μ1 + μ2), so robot and
+    terrain both at 0.7 give 0.7.
     """
 
-    hip_roll: PdGains = dataclasses.field(
-        default_factory=lambda: PdGains(kp=3000.0, kd=60.0))
-    hip_pitch: PdGains = dataclasses.field(
-        default_factory=lambda: PdGains(kp=3000.0, kd=60.0))
-    knee: PdGains = dataclasses.field(
-        default_factory=lambda: PdGains(kp=3000.0, kd=50.0))
-    ankle: PdGains = dataclasses.field(
-        default_factory=lambda: PdGains(kp=1000.0, kd=20.0))
-    pd_controlled: bool = True
-    slider_stiffness: float = 40000.0
-    slider_damping: float = 800.0
-    slider_preload: float = 100.0
-    friction: float = 0.7
-    model_url: str = QUADRUPED_URL
+    hip_roll: PdGains = Field(factory=lambda: PdGains(kp=3000.0, kd=60.0),
+                              doc="PD gains of the four hip-roll joints")
+    hip_pitch: PdGains = Field(factory=lambda: PdGains(kp=3000.0, kd=60.0),
+                               doc="PD gains of the four hip-pitch joints")
+    knee: PdGains = Field(factory=lambda: PdGains(kp=3000.0, kd=50.0),
+                          doc="PD gains of the four knees")
+    ankle: PdGains = Field(factory=lambda: PdGains(kp=1000.0, kd=20.0),
+                           doc="PD gains of the four ankles")
+    pd_controlled: bool = Field(True, "joint PD inside the plant (SAP); "
+                                "false: a PidController and torques")
+    slider_stiffness: float = Field(40000.0, "shock-absorber spring",
+                                    unit="N/m", gt=0)
+    slider_damping: float = Field(800.0, "shock-absorber damper (overrides "
+                                  "the URDF)", unit="N·s/m", ge=0)
+    slider_preload: float = Field(100.0, "spring force with the slider "
+                                  "fully extended", unit="N", ge=0)
+    friction: float = Field(0.7, "Coulomb friction of the robot's "
+                            "collision geometry", unit="", gt=0)
+    model_url: str = Field(QUADRUPED_URL, "the model to parse (a user URDF "
+                           "must pass CheckQuadrupedModel)")
 
     def Gains(self, joint_type: str) -> PdGains:
         """The PD gains of ``joint_type`` (one of JOINT_TYPES)."""
@@ -177,21 +169,11 @@ class RobotConfig:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
         for joint_type in JOINT_TYPES:
             gains = getattr(self, joint_type)
-            field = Join(prefix, joint_type)
-            Require(isinstance(gains, PdGains), field, "PD gains {kp, kd}",
-                    gains)
-            RequireNumber(gains.kp, f"{field}.kp", gt=0)
-            RequireNumber(gains.kd, f"{field}.kd", ge=0)
-        RequireNumber(self.slider_stiffness, Join(prefix, "slider_stiffness"),
-                      gt=0)
-        RequireNumber(self.slider_damping, Join(prefix, "slider_damping"),
-                      ge=0)
-        RequireNumber(self.slider_preload, Join(prefix, "slider_preload"),
-                      ge=0)
-        RequireNumber(self.friction, Join(prefix, "friction"), gt=0)
-        Require(isinstance(self.model_url, str) and bool(self.model_url),
-                Join(prefix, "model_url"), "a non-empty URL or path",
-                self.model_url)
+            Require(isinstance(gains, PdGains), Join(prefix, joint_type),
+                    "PD gains {kp, kd}", gains)
+        ValidateFields(self, prefix)
+        Require(bool(self.model_url), Join(prefix, "model_url"),
+                "a non-empty URL or path", self.model_url)
 
 
 def _ActuatorIndices(plant, model):

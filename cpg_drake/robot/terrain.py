@@ -32,93 +32,63 @@ from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import (BodyIndex, ModelInstanceIndex,
                                     SpatialInertia)
 
-from cpg_drake.validation import Join, RequireChoice, RequireNumber
+from cpg_drake.config_fields import (Field, Join, RequireNumber,
+                                     ValidateFields)
 
 TERRAIN_KINDS = ("flat", "slope", "rock_bars")
 
 
 @dataclasses.dataclass
 class TerrainConfig:
-    """A terrain (plain fields, loadable with pydrake's yaml_load_typed).
-
-    Attributes:
-        kind: One of TERRAIN_KINDS.
-        friction: Coulomb friction of the terrain (static = dynamic); 0.7 is
-            rubber on concrete, as in the paper.
-        ground_visual_size_m: Side of the (visual-only) ground box.
-
-        slope_angle_deg: Incline of the climb and of the descent.
-        slope_height_m: Plateau height.
-        slope_start_x_m: x where the climb starts.
-        slope_plateau_length_m: Plateau length between climb and descent.
-        slope_width_m: Width (along y) of the slope.
-
-        bars_start_x_m: x where the rock-bar field starts.
-        bars_length_m: Field length along x (≥ 12 m fits a 10 m traverse).
-        bars_width_m: Field width along y.
-        bar_width_m: Width of one bar.
-        bar_height_min_m, bar_height_max_m: Bar heights are uniform in this
-            range.
-        bar_spacing_m: Mean center-to-center spacing of parallel bars; with
-            0.40 m and 0.12 m bars, the holes are ≈ 0.28 m across, so the
-            0.06 m feet both land on bars and fall into holes.
-        bar_spacing_jitter: Spacings are uniform in bar_spacing_m × [1 - j,
-            1 + j], never closer than one bar width.
-        seed: Seed of numpy.random.default_rng for the bar layout.
+    """A terrain: flat ground, the §IV slope (a climb to a plateau and down
+    again) or the rock-bar grid (bars laid along and across at random,
+    seedable). With 0.40 m spacing and 0.12 m bars the holes are ≈ 0.28 m
+    across, so the 0.06 m feet both land on bars and fall into holes.
     """
 
-    kind: str = "flat"
-    friction: float = 0.7
-    ground_visual_size_m: float = 60.0
-    slope_angle_deg: float = 12.0
-    slope_height_m: float = 2.3
-    slope_start_x_m: float = 2.0
-    slope_plateau_length_m: float = 3.0
-    slope_width_m: float = 4.0
-    bars_start_x_m: float = 1.0
-    bars_length_m: float = 12.0
-    bars_width_m: float = 2.0
-    bar_width_m: float = 0.12
-    bar_height_min_m: float = 0.02
-    bar_height_max_m: float = 0.06
-    bar_spacing_m: float = 0.40
-    bar_spacing_jitter: float = 0.5
-    seed: int = 0
+    kind: str = Field("flat", "the terrain", choices=TERRAIN_KINDS)
+    friction: float = Field(0.7, "Coulomb friction of the terrain (0.7: "
+                            "rubber on concrete, as in the paper)", unit="",
+                            gt=0)
+    ground_visual_size_m: float = Field(60.0, "side of the visual-only "
+                                        "ground box", gt=0)
+    slope_angle_deg: float = Field(12.0, "slope: incline of the climb and "
+                                   "the descent", gt=0, lt=60)
+    slope_height_m: float = Field(2.3, "slope: plateau height", gt=0)
+    slope_start_x_m: float = Field(2.0, "slope: x where the climb starts")
+    slope_plateau_length_m: float = Field(3.0, "slope: plateau length",
+                                          ge=0)
+    slope_width_m: float = Field(4.0, "slope: width along y", gt=0)
+    bars_start_x_m: float = Field(1.0, "rock bars: x where the field "
+                                  "starts")
+    bars_length_m: float = Field(12.0, "rock bars: field length along x",
+                                 gt=0)
+    bars_width_m: float = Field(2.0, "rock bars: field width along y", gt=0)
+    bar_width_m: float = Field(0.12, "rock bars: width of one bar", gt=0)
+    bar_height_min_m: float = Field(0.02, "rock bars: lowest bar", gt=0)
+    bar_height_max_m: float = Field(0.06, "rock bars: highest bar (heights "
+                                    "uniform in between)", gt=0)
+    bar_spacing_m: float = Field(0.40, "rock bars: mean center-to-center "
+                                 "spacing of parallel bars", gt=0)
+    bar_spacing_jitter: float = Field(0.5, "rock bars: spacings uniform in "
+                                      "spacing × [1 - j, 1 + j]", unit="",
+                                      ge=0, lt=1)
+    seed: int = Field(0, "rock bars: seed of the bar layout")
 
     def Validate(self, prefix: str = "terrain") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        def Field(name):
-            return Join(prefix, name)
-
-        RequireChoice(self.kind, Field("kind"), TERRAIN_KINDS)
-        RequireNumber(self.friction, Field("friction"), gt=0)
-        RequireNumber(self.ground_visual_size_m, Field("ground_visual_size_m"),
-                      gt=0)
-        if self.kind == "slope":
-            RequireNumber(self.slope_angle_deg, Field("slope_angle_deg"),
-                          gt=0, lt=60)
-            RequireNumber(self.slope_height_m, Field("slope_height_m"), gt=0)
-            RequireNumber(self.slope_start_x_m, Field("slope_start_x_m"))
-            RequireNumber(self.slope_plateau_length_m,
-                          Field("slope_plateau_length_m"), ge=0)
-            RequireNumber(self.slope_width_m, Field("slope_width_m"), gt=0)
+        ValidateFields(self, prefix)
         if self.kind == "rock_bars":
-            RequireNumber(self.bars_start_x_m, Field("bars_start_x_m"))
-            RequireNumber(self.bar_width_m, Field("bar_width_m"), gt=0)
-            RequireNumber(self.bars_length_m, Field("bars_length_m"),
+            RequireNumber(self.bars_length_m, Join(prefix, "bars_length_m"),
                           ge=self.bar_width_m)
-            RequireNumber(self.bars_width_m, Field("bars_width_m"),
+            RequireNumber(self.bars_width_m, Join(prefix, "bars_width_m"),
                           ge=self.bar_width_m)
-            RequireNumber(self.bar_height_min_m, Field("bar_height_min_m"),
-                          gt=0)
-            RequireNumber(self.bar_height_max_m, Field("bar_height_max_m"),
+            RequireNumber(self.bar_height_max_m,
+                          Join(prefix, "bar_height_max_m"),
                           ge=self.bar_height_min_m)
             # Spacing above the bar width, or there are no holes.
-            RequireNumber(self.bar_spacing_m, Field("bar_spacing_m"),
+            RequireNumber(self.bar_spacing_m, Join(prefix, "bar_spacing_m"),
                           gt=self.bar_width_m)
-            RequireNumber(self.bar_spacing_jitter, Field("bar_spacing_jitter"),
-                          ge=0, lt=1)
-            RequireNumber(self.seed, Field("seed"), integer=True)
 
 
 @dataclasses.dataclass(frozen=True)

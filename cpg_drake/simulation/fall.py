@@ -6,25 +6,23 @@ import math
 
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from cpg_drake.validation import Join, RequireNumber
+from cpg_drake.config_fields import Field, ValidateFields
 
 
 @dataclasses.dataclass
 class FallConfig:
     """When a run counts as a fall (and stops early)."""
 
-    min_body_height_m: float = 0.35
-    max_tilt_deg: float = 45.0
-    check_period_s: float = 0.01
+    min_body_height_m: float = Field(0.35, "body height above the terrain "
+                                     "under which the robot has fallen",
+                                     gt=0)
+    max_tilt_deg: float = Field(45.0, "roll or pitch beyond which the "
+                                "robot has fallen", gt=0, le=90)
+    check_period_s: float = Field(0.01, "period of the fall check", gt=0)
 
     def Validate(self, prefix: str = "fall") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        RequireNumber(self.min_body_height_m,
-                      Join(prefix, "min_body_height_m"), gt=0)
-        RequireNumber(self.max_tilt_deg, Join(prefix, "max_tilt_deg"), gt=0,
-                      le=90)
-        RequireNumber(self.check_period_s, Join(prefix, "check_period_s"),
-                      gt=0)
+        ValidateFields(self, prefix)
 
 
 class FallDetector(LeafSystem):

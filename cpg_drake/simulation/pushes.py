@@ -7,42 +7,36 @@ import typing
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-from cpg_drake.validation import IsNumber, Join, Require, RequireNumber
+from cpg_drake.config_fields import (Field, IsNumber, Join, Require,
+                                     RequireNumber, ValidateFields)
 
 
 @dataclasses.dataclass
 class PushEvent:
     """A horizontal force on the body (§IV: 2000 N on the left side).
 
-    Attributes:
-        time_s: Start of the push.
-        force_N: Magnitude.
-        duration_s: Length (the paper gives none; 0.1 s = 200 N·s).
-        direction_deg: Direction the force points, in the world x-y plane
-            from +x; -90 pushes toward -y (right), i.e. it is applied on
-            the robot's left side.
-        gait_phase: If set (in [0, 1)), the push starts at the first time
-            at or after ``time_s`` at which leg LF's gait phase equals it.
+    ``direction_deg`` is the direction the force points, in the world x-y
+    plane from +x: -90 pushes toward -y (right), i.e. it is applied on the
+    robot's left side. The paper gives no duration; 0.1 s is 200 N·s.
     """
 
-    time_s: float = 4.0
-    force_N: float = 2000.0
-    duration_s: float = 0.1
-    direction_deg: float = -90.0
-    gait_phase: typing.Optional[float] = None
+    time_s: float = Field(4.0, "start of the push", ge=0)
+    force_N: float = Field(2000.0, "magnitude", ge=0)
+    duration_s: float = Field(0.1, "length of the push", gt=0)
+    direction_deg: float = Field(-90.0, "direction the force points, from "
+                                 "+x in the world x-y plane")
+    gait_phase: typing.Optional[float] = Field(
+        None, "if set, the push starts at the first time at or after "
+        "time_s at which leg LF's gait phase equals it", unit="", ge=0, lt=1)
 
     def Validate(self, prefix: str, duration_s: float) -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        RequireNumber(self.force_N, Join(prefix, "force_N"), ge=0)
         Require(IsNumber(self.duration_s) and self.duration_s > 0,
                 Join(prefix, "duration_s"),
                 "must be > 0 s (a push needs a duration)", self.duration_s)
+        ValidateFields(self, prefix)
         RequireNumber(self.time_s, Join(prefix, "time_s"), ge=0,
                       lt=duration_s)
-        RequireNumber(self.direction_deg, Join(prefix, "direction_deg"))
-        if self.gait_phase is not None:
-            RequireNumber(self.gait_phase, Join(prefix, "gait_phase"), ge=0,
-                          lt=1)
 
 
 def PushProfile(pushes, indices, push_times, duration: float):

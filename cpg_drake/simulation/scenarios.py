@@ -25,40 +25,38 @@ from cpg_drake.simulation.fall import FallConfig
 from cpg_drake.simulation.fields import SetField
 from cpg_drake.simulation.metrics import CriteriaConfig
 from cpg_drake.simulation.pushes import PushEvent
-from cpg_drake.validation import (IsNumber, Join, Require, RequireChoice,
-                                  RequireNumber)
+from cpg_drake.simulation.schema import CheckData
+from cpg_drake.config_fields import (Field, IsNumber, Require,
+                                     RequireChoice, RequireNumber,
+                                     ValidateFields)
 
 
 @dataclasses.dataclass
 class InitialConfig:
-    """Where the robot starts."""
+    """Where the robot starts (standing, facing +x)."""
 
-    x_m: float = 0.0
-    y_m: float = 0.0
+    x_m: float = Field(0.0, "start x in the world")
+    y_m: float = Field(0.0, "start y in the world (the walking line)")
+
+    def Validate(self, prefix: str = "initial") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
 
 
 @dataclasses.dataclass
 class OutputConfig:
-    """What a run writes.
+    """What a run writes (metrics.json always)."""
 
-    Attributes:
-        log_period_s: Period of every logger.
-        command_log_period_s: If set, the period of the joint-command logger
-            alone (e.g. every plant step, to replay a run).
-        save_logs, plot: Write logs.npz and rpy.png.
-    """
-
-    log_period_s: float = 0.01
-    command_log_period_s: typing.Optional[float] = None
-    save_logs: bool = True
-    plot: bool = True
+    log_period_s: float = Field(0.01, "period of every logger", gt=0)
+    command_log_period_s: typing.Optional[float] = Field(
+        None, "if set, the period of the joint-command logger alone (e.g. "
+        "every plant step, to replay a run)", gt=0)
+    save_logs: bool = Field(True, "write logs.npz")
+    plot: bool = Field(True, "write rpy.png")
 
     def Validate(self, prefix: str = "output") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
-        RequireNumber(self.log_period_s, Join(prefix, "log_period_s"), gt=0)
-        if self.command_log_period_s is not None:
-            RequireNumber(self.command_log_period_s,
-                          Join(prefix, "command_log_period_s"), gt=0)
+        ValidateFields(self, prefix)
 
 
 @dataclasses.dataclass
@@ -73,32 +71,38 @@ class Scenario:
     turns the field types into strings, which yaml_load_typed cannot read.
     """
 
-    description: str = ""
-    duration_s: float = 10.0
-    speed_mps: float = 1.0
-    cpg: CpgConfig = dataclasses.field(default_factory=CpgConfig)
-    heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
-    speed_control: SpeedControlConfig = dataclasses.field(
-        default_factory=SpeedControlConfig)
-    commands: typing.List[CommandEvent] = dataclasses.field(
-        default_factory=list)
-    pushes: typing.List[PushEvent] = dataclasses.field(default_factory=list)
-    terrain: TerrainConfig = dataclasses.field(default_factory=TerrainConfig)
-    reflexes: ReflexConfig = dataclasses.field(default_factory=ReflexConfig)
-    robot: RobotConfig = dataclasses.field(default_factory=RobotConfig)
-    initial: InitialConfig = dataclasses.field(default_factory=InitialConfig)
-    fall: FallConfig = dataclasses.field(default_factory=FallConfig)
-    criteria: CriteriaConfig = dataclasses.field(
-        default_factory=CriteriaConfig)
-    output: OutputConfig = dataclasses.field(default_factory=OutputConfig)
-    plant_config: MultibodyPlantConfig = dataclasses.field(
-        default_factory=lambda: MultibodyPlantConfig(
+    description: str = Field("", "one line saying what the run is")
+    duration_s: float = Field(10.0, "simulated time", gt=0)
+    speed_mps: float = Field(1.0, "commanded body speed (within the gait's "
+                             "k-library range)")
+    cpg: CpgConfig = Field(factory=CpgConfig, doc="the CPG units (§II)")
+    heading: HeadingConfig = Field(factory=HeadingConfig,
+                                   doc="the supervisor's heading loop")
+    speed_control: SpeedControlConfig = Field(
+        factory=SpeedControlConfig, doc="the supervisor's speed loop")
+    commands: typing.List[CommandEvent] = Field(
+        factory=list, doc="run-time speed and gait changes")
+    pushes: typing.List[PushEvent] = Field(factory=list,
+                                           doc="pushes on the body")
+    terrain: TerrainConfig = Field(factory=TerrainConfig, doc="the ground")
+    reflexes: ReflexConfig = Field(factory=ReflexConfig,
+                                   doc="the central controller (§III)")
+    robot: RobotConfig = Field(factory=RobotConfig, doc="the robot model")
+    initial: InitialConfig = Field(factory=InitialConfig,
+                                   doc="where the robot starts")
+    fall: FallConfig = Field(factory=FallConfig, doc="what is a fall")
+    criteria: CriteriaConfig = Field(factory=CriteriaConfig,
+                                     doc="what is a success")
+    output: OutputConfig = Field(factory=OutputConfig, doc="what is written")
+    plant_config: MultibodyPlantConfig = Field(
+        factory=lambda: MultibodyPlantConfig(
             time_step=0.001, discrete_contact_approximation="sap",
-            contact_model="point"))
-    simulator_config: SimulatorConfig = dataclasses.field(
-        default_factory=lambda: SimulatorConfig(
+            contact_model="point"), doc="Drake's MultibodyPlantConfig")
+    simulator_config: SimulatorConfig = Field(
+        factory=lambda: SimulatorConfig(
             integration_scheme="explicit_euler", max_step_size=0.001,
-            use_error_control=False, accuracy=1e-3))
+            use_error_control=False, accuracy=1e-3),
+        doc="Drake's SimulatorConfig")
 
 
 def DefaultScenariosFile() -> Path:
@@ -107,12 +111,15 @@ def DefaultScenariosFile() -> Path:
 
 
 def LoadScenario(filename=None, scenario_name: typing.Optional[str] = None,
-                 scenario_text: str = "{}") -> Scenario:
+                 scenario_text: str = "{}",
+                 text_source: str = "--scenario-text") -> Scenario:
     """Loads ``scenario_name`` from ``filename`` (default: the shipped
     scenarios), then applies ``scenario_text`` on top, then validates.
 
     With no name, the result is the defaults (the main job: trot on flat
     ground at 1 m/s for 10 s) plus the text.
+
+    ``text_source`` names where the text came from in error messages.
 
     Raises:
         ValueError: an unknown scenario, an unknown or mistyped key, or an
@@ -121,64 +128,75 @@ def LoadScenario(filename=None, scenario_name: typing.Optional[str] = None,
     result = Scenario()
     if scenario_name is not None:
         path = Path(filename) if filename else DefaultScenariosFile()
-        if not path.exists():
-            raise ValueError(f"scenario file not found: {path}")
-        names = ScenarioNames(path)
-        if scenario_name not in names:
+        scenarios = _ReadScenarioFile(path)
+        if scenario_name not in scenarios:
             raise ValueError(f"unknown scenario {scenario_name!r} in {path};"
-                             f" the scenarios are {names}")
+                             f" the scenarios are {list(scenarios)}")
+        what = f"scenario {scenario_name!r} in {path}"
+        CheckData(scenarios[scenario_name] or {}, Scenario, what=what)
         result = _Load(lambda: yaml_load_typed(
             schema=Scenario, filename=str(path), child_name=scenario_name,
-            defaults=result), f"scenario {scenario_name!r} in {path}")
+            defaults=result), what)
         if not result.description:
             result.description = scenario_name
     elif filename:
         raise ValueError("--scenario-file needs --scenario-name")
     if scenario_text and scenario_text.strip() not in ("", "{}"):
+        CheckData(_ParseYaml(scenario_text, text_source), Scenario,
+                  what=text_source)
         result = _Load(lambda: yaml_load_typed(
             schema=Scenario, data=scenario_text, defaults=result),
-            "--scenario-text")
+            text_source)
     ValidateScenario(result)
     return result
 
 
+def _ParseYaml(text: str, what: str):
+    import yaml
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    try:
+        data = yaml.load(text, Loader=loader)
+    except yaml.YAMLError as e:
+        raise ValueError(f"{what}: not valid YAML: "
+                         f"{str(e).splitlines()[0]}") from None
+    return {} if data is None else data
+
+
 def _Load(fn, what):
+    """Runs Drake's yaml_load_typed, its errors as one-line ValueErrors
+    (CheckData has caught what it can name first)."""
     try:
         return fn()
     except (RuntimeError, ValueError, TypeError, KeyError) as e:
         message = str(e).strip().splitlines()[0] if str(e).strip() else \
             type(e).__name__
         raise ValueError(f"{what}: {message}") from None
-    except Exception as e:  # yaml.YAMLError and friends
-        raise ValueError(f"{what}: not valid YAML: "
-                         f"{str(e).splitlines()[0]}") from None
 
 
-_NAMES: dict = {}
+_FILES: dict = {}
 
 
-def ScenarioNames(filename=None) -> typing.List[str]:
-    """The named scenarios of a scenario file, in file order (read once per
-    file version: every LoadScenario of a named scenario asks)."""
-    import yaml
-    path = Path(filename) if filename else DefaultScenariosFile()
+def _ReadScenarioFile(path: Path) -> dict:
+    """The named scenarios of a file as plain data (read once per file
+    version: every LoadScenario of a named scenario asks)."""
     try:
         key = (str(path), path.stat().st_mtime_ns)
     except FileNotFoundError:
         raise ValueError(f"scenario file not found: {path}") from None
-    if key in _NAMES:
-        return list(_NAMES[key])
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    try:
-        data = yaml.load(path.read_text(), Loader=loader)
-    except yaml.YAMLError as e:
-        raise ValueError(f"scenario file {path} is not valid YAML: "
-                         f"{str(e).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"scenario file {path} must map names to "
-                         f"scenarios")
-    _NAMES[key] = list(data)
-    return list(data)
+    if key not in _FILES:
+        data = _ParseYaml(path.read_text(), f"scenario file {path}")
+        if not isinstance(data, dict) or not all(
+                isinstance(v, (dict, type(None))) for v in data.values()):
+            raise ValueError(f"scenario file {path} must map names to "
+                             f"scenarios (mappings of fields)")
+        _FILES[key] = data
+    return _FILES[key]
+
+
+def ScenarioNames(filename=None) -> typing.List[str]:
+    """The named scenarios of a scenario file, in file order."""
+    path = Path(filename) if filename else DefaultScenariosFile()
+    return list(_ReadScenarioFile(path))
 
 
 def DumpScenario(scenario: Scenario) -> str:
@@ -206,6 +224,8 @@ def ValidateScenario(s: Scenario) -> None:
 
     RequireNumber(s.duration_s, "duration_s", gt=0)
     RequireNumber(s.speed_mps, "speed_mps")
+    Require(isinstance(s.description, str), "description", "text",
+            s.description)
     s.cpg.Validate("cpg")
     speeds = [("speed_mps", s.speed_mps, s.cpg.gait)]
     gait = s.cpg.gait
@@ -241,6 +261,9 @@ def ValidateScenario(s: Scenario) -> None:
                 f"k-library's maximum)", s.terrain.bar_height_max_m)
     for n, push in enumerate(s.pushes):
         push.Validate(f"pushes[{n}]", s.duration_s)
+    for n, c in enumerate(s.commands):
+        ValidateFields(c, f"commands[{n}]")
+    s.initial.Validate("initial")
     s.fall.Validate("fall")
     s.heading.Validate("heading")
     s.speed_control.Validate("speed_control")

@@ -42,7 +42,7 @@ from pydrake.multibody.tree import QuaternionFloatingJoint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo
 
-from cpg_drake.validation import IsNumber, Join, Require, RequireNumber
+from cpg_drake.config_fields import IsNumber, Join, Require, RequireNumber
 
 __all__ = ["VIDEO_FORMATS", "CameraConfig", "VideoRenderer", "FrameTimes",
            "CameraPoses", "LookAt", "RenderVideo", "SaveFrame"]

@@ -1,0 +1,224 @@
+"""The run-time command systems on their own: the command source, the
+walking supervisor and the CPG commander (fixed input ports, events)."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from cpg_drake.control.commands import (GAIT_NAMES, CommandEvent,
+                                        CommandSource, GaitIndex, GaitName)
+from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
+                                             LibraryCoefficients,
+                                             MakeCpgParams)
+from cpg_drake.control.supervisor import (HeadingConfig, SpeedControlConfig,
+                                          WalkingSupervisor)
+from cpg_drake.cpg.kernel import BlendEnd, BlendFields, TargetsLayout
+from cpg_drake.cpg.params import TargetEnds
+from cpg_drake.robot.klibrary import LoadKLibrary
+
+TROT = LoadKLibrary("trot")
+
+
+# --- CommandSource -----------------------------------------------------------
+
+def test_command_source_holds_each_command_from_its_time():
+    source = CommandSource("trot", 0.5, [
+        CommandEvent(time_s=3.0, gait="walk"),
+        CommandEvent(time_s=1.0, speed_mps=0.8)])   # out of order on purpose
+    assert source.command_times == [1.0, 3.0]
+    context = source.CreateDefaultContext()
+    port = source.get_command_output_port()
+    for t, expected in ((0.0, ("trot", 0.5)), (0.999, ("trot", 0.5)),
+                        (1.0, ("trot", 0.8)), (2.9, ("trot", 0.8)),
+                        (3.0, ("walk", 0.8)), (99.0, ("walk", 0.8))):
+        context.SetTime(t)
+        gait, speed = port.Eval(context)
+        assert (GaitName(gait), speed) == expected, t
+
+
+def test_gait_indices_round_trip_and_bad_ones_are_named():
+    for name in GAIT_NAMES:
+        assert GaitName(GaitIndex(name)) == name
+    with pytest.raises(ValueError, match="gallop"):
+        GaitIndex("gallop")
+    with pytest.raises(ValueError, match="not one of"):
+        GaitName(17)
+
+
+# --- WalkingSupervisor ---------------------------------------------------------
+
+def _Supervisor(pose, velocity=(0, 0, 0, 0, 0, 0), command=(1.0, 1.0),
+                heading=None, speed=None, start_s=0.0, until=0.15):
+    """The supervisor alone with fixed inputs, run past its first tick."""
+    sup = WalkingSupervisor(heading or HeadingConfig(),
+                            speed or SpeedControlConfig(enabled=False),
+                            {"trot": TROT.speed_range}, y0=0.0,
+                            start_s=start_s)
+    context = sup.CreateDefaultContext()
+    sup.GetInputPort("body_pose_rpy").FixValue(context, np.array(pose, float))
+    sup.GetInputPort("body_velocity").FixValue(context,
+                                               np.array(velocity, float))
+    sup.GetInputPort("command").FixValue(
+        context, np.array([GaitIndex("trot"), command[1]]))
+    simulator = Simulator(sup, context)
+    simulator.AdvanceTo(until)
+    return sup.get_stride_adjustment_output_port().Eval(context)
+
+
+def test_a_heading_error_turns_the_strides_the_right_way():
+    c = HeadingConfig()
+    # Facing 5 deg to the left (yaw > 0): turn right, i.e. the left legs
+    # stride faster: right-minus-left difference < 0.
+    boost, dv = _Supervisor([0, 0, 0.6, 0, 0, math.radians(5.0)])
+    assert boost == 0.0
+    assert dv == pytest.approx(-c.heading_gain_per_s * math.radians(5.0)
+                               * c.foot_spacing_m)
+    # Facing right: turn left.
+    assert _Supervisor([0, 0, 0.6, 0, 0, math.radians(-3.0)])[1] > 0
+    # 1 m to the left of the line, facing along it: steer back to the right.
+    assert _Supervisor([0, 1.0, 0.6, 0, 0, 0.0])[1] < 0
+    # Saturated at max_speed_difference_mps.
+    assert _Supervisor([0, 0, 0.6, 0, 0, 1.0])[1] == \
+        pytest.approx(-c.max_speed_difference_mps)
+
+
+def test_the_supervisor_waits_for_the_start_up_ramp():
+    assert np.all(_Supervisor([0, 0, 0.6, 0, 0, 0.1], start_s=0.5,
+                              until=0.45) == 0.0)
+    assert _Supervisor([0, 0, 0.6, 0, 0, 0.1], start_s=0.5,
+                       until=0.55)[1] < 0
+
+
+def test_speed_control_boosts_a_slow_robot_up_to_its_cap():
+    speed = SpeedControlConfig()
+    # Commanded 1.0 m/s, walking 0.6 m/s: a boost, capped.
+    boost, _ = _Supervisor([0, 0, 0.6, 0, 0, 0], velocity=[0.6, 0, 0, 0, 0, 0],
+                           speed=speed, heading=HeadingConfig(enabled=False),
+                           until=3.0)
+    assert 0 < boost <= speed.max_boost_mps
+    # Faster than commanded: no negative boost.
+    boost, _ = _Supervisor([0, 0, 0.6, 0, 0, 0], velocity=[1.4, 0, 0, 0, 0, 0],
+                           speed=speed, heading=HeadingConfig(enabled=False),
+                           until=3.0)
+    assert boost == 0.0
+
+
+# --- CpgCommander ------------------------------------------------------------
+
+def _CommanderDiagram(config, speed, commands=(), adjustment=None,
+                      update_period_s=0.1):
+    builder = DiagramBuilder()
+    source = builder.AddSystem(CommandSource(config.gait, speed, commands))
+    commander = builder.AddSystem(CpgCommander(
+        config, MakeCpgParams(config, speed), speed,
+        gaits=[c.gait for c in commands if c.gait],
+        update_period_s=update_period_s,
+        command_times=source.command_times))
+    builder.Connect(source.get_command_output_port(),
+                    commander.get_command_input_port())
+    if adjustment is not None:
+        adj = builder.AddSystem(ConstantVectorSource(np.array(adjustment)))
+        builder.Connect(adj.get_output_port(),
+                        commander.get_stride_adjustment_input_port())
+    diagram = builder.Build()
+    return diagram, commander
+
+
+def _Targets(diagram, commander, t):
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(t)
+    context = commander.GetMyContextFromRoot(simulator.get_context())
+    return ([commander.get_targets_output_port(k).Eval(context)
+             for k in range(4)], commander.KVector(context))
+
+
+def test_default_state_steps_in_place_then_ramps_to_the_speed():
+    config = CpgConfig(startup_s=1.5)
+    diagram, commander = _CommanderDiagram(config, 0.8)
+    targets, k = _Targets(diagram, commander, 0.0)
+    a0, b0 = LibraryCoefficients(TROT, 0.0, config.step_height_m)
+    a1, b1 = LibraryCoefficients(TROT, 0.8, config.step_height_m)
+    for j, P in enumerate(targets):
+        t0, d, start, end, rate = BlendFields(P, TargetsLayout(P).coefficients)
+        np.testing.assert_allclose(end, np.stack([a1[j], b1[j]]).ravel())
+        if j == 0:   # the hip roll's pattern is the same at every speed
+            np.testing.assert_allclose(a0[j], a1[j])
+            continue
+        assert (t0, d, rate) == (0.0, 1.5, None)
+        np.testing.assert_allclose(start, np.stack([a0[j], b0[j]]).ravel())
+    assert k == {"gait": "trot", "command_mps": 0.8, "stride_mps": 0.8,
+                 "speed_difference_mps": 0.0}
+
+
+def test_a_command_switches_the_targets_at_its_time():
+    config = CpgConfig(transition_s=0.7)
+    # 0.35 s is between the commander's 0.1 s ticks: its own event.
+    diagram, commander = _CommanderDiagram(
+        config, 0.5, [CommandEvent(time_s=0.35, speed_mps=1.0)])
+    before, k = _Targets(diagram, commander, 0.34)
+    assert k["command_mps"] == 0.5
+    after, k = _Targets(diagram, commander, 0.36)
+    assert k["command_mps"] == 1.0 and k["stride_mps"] == 1.0
+    a, b = LibraryCoefficients(TROT, 1.0, config.step_height_m)
+    for j, P in enumerate(after[1:], start=1):   # (hip roll: no change)
+        t0, d, _, end, _ = BlendFields(P, TargetsLayout(P).coefficients)
+        assert t0 == pytest.approx(0.35) and d == 0.7
+        np.testing.assert_allclose(end, np.stack([a[j], b[j]]).ravel())
+    for j, P in enumerate(before[1:], start=1):
+        t0, d, _, _, _ = BlendFields(P, TargetsLayout(P).coefficients)
+        assert (t0, d) == (0.0, config.startup_s)
+
+
+def test_a_gait_command_retargets_network_offsets_and_period():
+    config = CpgConfig(step_height_m=0.06)
+    diagram, commander = _CommanderDiagram(
+        config, 0.5, [CommandEvent(time_s=0.5, gait="walk")])
+    targets, k = _Targets(diagram, commander, 0.55)
+    assert k["gait"] == "walk" and k["command_mps"] == 0.5
+    walk = LoadKLibrary("walk")
+    for P in targets:
+        offsets = BlendEnd(P, TargetsLayout(P).offsets)
+        # Reached the shortest way round the cycle: within half a cycle of
+        # the trot's offsets, equal to the walk's modulo 1.
+        np.testing.assert_allclose(np.mod(offsets, 1.0),
+                                   [0.0, 0.5, 0.25, 0.75], atol=1e-12)
+        omega = BlendEnd(P, TargetsLayout(P).network)[-1]
+        assert omega == pytest.approx(2 * math.pi / walk.period)
+
+
+def test_a_stride_adjustment_steers_the_sides():
+    config = CpgConfig()
+    diagram, commander = _CommanderDiagram(config, 0.6, adjustment=[0.1, 0.2])
+    targets, k = _Targets(diagram, commander, 0.15)
+    assert k["stride_mps"] == pytest.approx(0.7)
+    assert k["speed_difference_mps"] == pytest.approx(0.2)
+    a, b = LibraryCoefficients(TROT, 0.7, config.step_height_m, 0.2)
+    right, _ = LibraryCoefficients(TROT, 0.8, config.step_height_m)
+    for j, P in enumerate(targets):
+        end_a, end_b, _, _ = TargetEnds(P)
+        np.testing.assert_allclose(end_a, a[j])
+        np.testing.assert_allclose(end_a[[1, 3]], right[j][[1, 3]])
+
+
+def test_interpolate_library_false_takes_the_nearest_entry_everywhere():
+    config = CpgConfig(interpolate_library=False)
+    # 0.63 m/s is between the 0.6 and 0.7 entries; 0.63 +- 0.07 per side.
+    diagram, commander = _CommanderDiagram(config, 0.63,
+                                           adjustment=[0.0, 0.14])
+    targets, _ = _Targets(diagram, commander, 0.15)
+    near_left, _ = TROT.Coefficients(0.6, config.step_height_m, False)
+    near_right, _ = TROT.Coefficients(0.7, config.step_height_m, False)
+    interpolated, _ = TROT.Coefficients(0.56, config.step_height_m, True)
+    for j, P in enumerate(targets):
+        end_a = TargetEnds(P)[0]
+        np.testing.assert_array_equal(end_a[[0, 2]], near_left[j][[0, 2]])
+        np.testing.assert_array_equal(end_a[[1, 3]], near_right[j][[1, 3]])
+    knee = TargetEnds(targets[2])[0]
+    assert not np.allclose(knee[[0, 2]], interpolated[2][[0, 2]])
+    # And the units are built with the nearest entry too.
+    params = MakeCpgParams(config, 0.63)
+    np.testing.assert_array_equal(params[2].a, near_left[2])
