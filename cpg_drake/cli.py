@@ -22,6 +22,7 @@ from pathlib import Path
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 1
+EXIT_INTERRUPTED = 130
 
 
 class CliError(Exception):
@@ -219,6 +220,109 @@ def _Ablation(args) -> int:
     return 0
 
 
+def _Sweep(args) -> int:
+    import yaml
+    from cpg_drake.simulation.fields import MergeInto
+    from cpg_drake.studies.sweep.report import SUMMARY_FILE, SummarizeSweep
+    from cpg_drake.studies.sweep.results import (RESULTS_FILE, STATUS_OK,
+                                                 ReadResults)
+    from cpg_drake.studies.sweep.runner import RunSweep
+    from cpg_drake.studies.sweep.spec import FormatPoint, LoadSweep, SafeName
+
+    sweep = LoadSweep(args.sweep_file)
+    if args.overrides:
+        try:
+            extra = yaml.safe_load(args.overrides)
+        except yaml.YAMLError as e:
+            raise CliError(f"--overrides is not valid YAML: "
+                           f"{str(e).splitlines()[0]}") from None
+        if not isinstance(extra, dict):
+            raise CliError(f"--overrides must be a YAML mapping, got "
+                           f"{args.overrides!r}")
+        MergeInto(sweep.overrides, extra)
+    if args.workers is not None and args.workers < 0:
+        raise CliError(f"--workers must be >= 0, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        raise CliError("use --workers (local pool) or --scheduler (Dask), "
+                       "not both")
+    out = Path(args.out or Path("out") / "sweeps" / SafeName(sweep.name))
+    if args.dry_run:
+        runs = sweep.Runs()
+        print(f"{sweep.name}: {len(runs)} runs, all valid")
+        for run in runs[:20]:
+            print(f"  {run.index:4d} {run.run_id} {FormatPoint(run.point)}")
+        if len(runs) > 20:
+            print(f"  ... and {len(runs) - 20} more")
+        return 0
+    if args.summary_only:
+        ids = {run.run_id for run in sweep.Runs()}
+        results = [r for r in ReadResults(out / RESULTS_FILE)
+                   if r["run_id"] in ids]
+        stats = SummarizeSweep(results, out, sweep)
+        print(f"wrote {stats['summary_md']} ({stats['runs_recorded']} runs)")
+        return 0
+    try:
+        results = RunSweep(sweep, out, workers=args.workers,
+                           scheduler=args.scheduler,
+                           progress=not args.no_progress,
+                           retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        recorded = len(ReadResults(out / RESULTS_FILE))
+        print(f"cpg-drake sweep: interrupted; {recorded} records in "
+              f"{out / RESULTS_FILE}; run the same command again to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    ok = [r for r in results if r["status"] == STATUS_OK]
+    successes = sum(r["success"] for r in ok)
+    errors = len(results) - len(ok)
+    rate = f"{100 * successes / len(ok):.1f}%" if ok else "n/a"
+    print(f"{sweep.name}: {len(results)} runs; {successes}/{len(ok)} "
+          f"completed runs succeeded ({rate}); {errors} errors")
+    print(f"  wrote {out / SUMMARY_FILE}, {out / 'heatmap.png'} and "
+          f"{out / RESULTS_FILE}")
+    return EXIT_RUN_FAILED if errors else 0
+
+
+def _AddSweepParser(sub) -> None:
+    p = sub.add_parser(
+        "sweep", help="run a grid or random sample of scenarios",
+        description="Runs a sweep file (see models/sweeps/ and the "
+                    "cpg_drake.studies.sweep.spec docstring): appends one "
+                    "line per run to DIR/results.jsonl (rerun to resume), "
+                    "writes DIR/summary.md and heat maps.")
+    p.add_argument("sweep_file", metavar="SWEEP.yaml",
+                   help="the sweep file (YAML; the format is in the "
+                        "cpg_drake.studies.sweep.spec docstring)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes, an integer >= 0; 0 runs "
+                        "in this process, one run after another (default: "
+                        "the CPUs this process may use, at most one per "
+                        "run; not with --scheduler)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="the address of a running Dask scheduler, e.g. "
+                        "tcp://host:8786, to run on its workers (needs the "
+                        "dask extra; default: none, the local pool)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/sweeps/<name>)")
+    p.add_argument("--overrides", metavar="YAML",
+                   help="a YAML mapping merged into the sweep's overrides, "
+                        "e.g. '{duration_s: 0.5}' for a quick check "
+                        "(default: none)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run failed and crashed runs again (default: off, "
+                        "they count as done)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="resolve and validate every run, list them, run "
+                        "nothing (default: off)")
+    p.add_argument("--summary-only", action="store_true",
+                   help="rewrite the summary and heat maps from "
+                        "DIR/results.jsonl, run nothing (default: off)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar on stderr (default: a tqdm bar "
+                        "with runs done, failures, errors and time left)")
+    p.set_defaults(func=_Sweep)
+
+
 def _AddScenarioArgs(p):
     p.add_argument("--scenario", help="a named scenario (cpg-drake "
                                       "scenarios lists them)")
@@ -298,8 +402,7 @@ def MakeParser() -> argparse.ArgumentParser:
     p = sub.add_parser("gaits", help="list the gaits and shipped networks")
     p.set_defaults(func=_Gaits)
 
-    from cpg_drake.studies.sweep.runner import AddSweepParser
-    AddSweepParser(sub)
+    _AddSweepParser(sub)
     return parser
 
 

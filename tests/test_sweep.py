@@ -6,21 +6,26 @@ Most tests inject ``_FakeRun`` (no simulation): it reads the scenario YAML
 and behaves according to the scenario's ``terrain.seed``.
 """
 
-import argparse
 import json
 import os
 import time
+from pathlib import Path
 
 import pytest
 import yaml
 
 from cpg_drake.simulation.scenarios import Scenario
 
-from cpg_drake.studies.sweep.runner import (AddSweepParser, AppendResult, LatestResults,
-                             LoadSweep, ParseFieldPath, ParseSweep,
-                             ReadResults, RunId, RunSweep, SetField,
-                             ShippedSweepsDir, SummarizeSweep,
-                             WorkerStartError)
+from cpg_drake.cli import main as Cli
+from cpg_drake.simulation.fields import ParseFieldPath, SetField
+from cpg_drake.studies.sweep import backends
+from cpg_drake.studies.sweep.backends import WorkerStartError
+from cpg_drake.studies.sweep.report import SummarizeSweep
+from cpg_drake.studies.sweep.results import (AppendResult, LatestResults,
+                                             ReadResults)
+from cpg_drake.studies.sweep.runner import RunSweep
+from cpg_drake.studies.sweep.spec import (LoadSweep, ParseSweep, RunId,
+                                          ShippedSweepsDir)
 
 SEED_RAISES = 7
 SEED_CRASHES = 13
@@ -314,8 +319,8 @@ def test_results_file_tolerates_a_truncated_last_line(tmp_path):
 # The local process pool: failures, crashes and timeouts are isolated.
 
 def test_local_pool_records_failures_crashes_and_timeouts(tmp_path):
-    sweep = _Sweep({"terrain.seed": [0, SEED_CRASHES, 2, SEED_RAISES, SEED_HANGS, 4,
-                             6]}, timeout_s=3.0)
+    sweep = _Sweep({"terrain.seed": [0, SEED_CRASHES, 2, SEED_RAISES,
+                                     SEED_HANGS, 4, 6]}, timeout_s=3.0)
     start = time.perf_counter()
     results = RunSweep(sweep, tmp_path, workers=2, run_fn=_FakeRun,
                        progress=False)
@@ -341,11 +346,9 @@ def test_local_pool_records_failures_crashes_and_timeouts(tmp_path):
 
 
 def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch):
-    import cpg_drake.studies.sweep.runner as sweep_module
-
     # As when a script calls RunSweep without the __main__ guard, or the
     # workers' environment is broken: not the runs' fault, so stop.
-    monkeypatch.setattr(sweep_module, "_WorkerMain", _DieAtStart)
+    monkeypatch.setattr(backends, "_WorkerMain", _DieAtStart)
     with pytest.raises(WorkerStartError, match="failed to start .*exit code "
                                                "3"):
         RunSweep(_Sweep({"terrain.seed": [0, 2]}), tmp_path, workers=1,
@@ -406,21 +409,13 @@ def test_summary_and_heat_maps(tmp_path):
 # ---------------------------------------------------------------------------
 # Real runs and the command line.
 
-def _Cli(argv):
-    parser = argparse.ArgumentParser(prog="cpg-drake")
-    sub = parser.add_subparsers(dest="command", required=True)
-    AddSweepParser(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
 def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
     sweep_file = str(ShippedSweepsDir() / "example_flat.yaml")
-    assert _Cli(["sweep", sweep_file, "--dry-run"]) == 0
+    assert Cli(["sweep", sweep_file, "--dry-run"]) == 0
     assert "example_flat: 4 runs, all valid" in capsys.readouterr().out
     out = tmp_path / "flat"
-    code = _Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
-                 "--overrides", "{duration_s: 0.3}", "--no-progress"])
+    code = Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
+                "--overrides", "{duration_s: 0.3}", "--no-progress"])
     printed = capsys.readouterr()
     assert code == 0, printed
     assert "4/4 completed runs succeeded" in printed.out
@@ -435,14 +430,14 @@ def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
     assert {r["point"]["cpg.gait"] for r in records} == {"trot", "walk"}
     assert (out / "heatmap.png").exists() and (out / "summary.md").exists()
     # Rerunning finds everything done.
-    assert _Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
-                 "--overrides", "{duration_s: 0.3}", "--no-progress"]) == 0
+    assert Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
+                "--overrides", "{duration_s: 0.3}", "--no-progress"]) == 0
     assert len(_Lines(out / "results.jsonl")) == 4
-    assert _Cli(["sweep", sweep_file, "--out", str(out), "--summary-only",
-                 "--overrides", "{duration_s: 0.3}"]) == 0
-    with pytest.raises(ValueError, match="--overrides must be a YAML "
-                                         "mapping"):
-        _Cli(["sweep", sweep_file, "--overrides", "[1]"])
+    assert Cli(["sweep", sweep_file, "--out", str(out), "--summary-only",
+                "--overrides", "{duration_s: 0.3}"]) == 0
+    assert f"wrote {out / 'summary.md'} (4 runs)" in capsys.readouterr().out
+    assert Cli(["sweep", sweep_file, "--overrides", "[1]"]) == 2
+    assert "--overrides must be a YAML mapping" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------
@@ -509,3 +504,40 @@ def test_an_interrupted_sweep_keeps_finished_runs_and_resumes(tmp_path):
                        progress=False)
     assert [seed for seed, _ in _CALLS] == [5, 4, 6]
     assert [r["point"]["terrain.seed"] for r in results] == [0, 2, 5, 4, 6]
+
+
+# ---------------------------------------------------------------------------
+# The package's layout.
+
+def test_the_sweep_modules_import_downward():
+    import ast
+
+    import cpg_drake
+    root = Path(cpg_drake.__file__).parent
+
+    def Imports(path):
+        names = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names.add(node.module)
+                names.update(f"{node.module}.{a.name}" for a in node.names)
+            elif isinstance(node, ast.Import):
+                names.update(a.name for a in node.names)
+        return names
+
+    # spec <- results <- backends <- runner; report may use spec, results.
+    allowed = {"spec": set(), "results": {"spec"},
+               "backends": {"spec", "results"}, "report": {"spec", "results"},
+               "runner": {"spec", "results", "backends", "report"}}
+    prefix = "cpg_drake.studies.sweep."
+    for name, ok in allowed.items():
+        used = {m[len(prefix):].split(".")[0]
+                for m in Imports(root / "studies" / "sweep" / f"{name}.py")
+                if m.startswith(prefix)}
+        assert used <= ok, (name, used - ok)
+    assert (root / "studies" / "sweep" / "__init__.py").read_text().count(
+        "\n") == 1                       # a docstring, no re-exports
+    for layer in ("simulation", "control", "cpg", "robot", "viz"):
+        for path in (root / layer).rglob("*.py"):
+            assert not [m for m in Imports(path)
+                        if m.startswith("cpg_drake.studies")], path

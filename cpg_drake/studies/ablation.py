@@ -33,7 +33,7 @@ def ConfigName(enabled: dict) -> str:
 
 def AblationSweep(trial: str, overrides: dict | None = None):
     """The sweep of one trial over the reflex switches."""
-    from cpg_drake.studies.sweep.runner import ParseSweep
+    from cpg_drake.studies.sweep.spec import ParseSweep
     return ParseSweep({
         "name": f"ablation_{trial}",
         "description": f"{trial}: every combination of the reflexes",

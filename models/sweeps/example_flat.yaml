@@ -3,7 +3,7 @@
 #
 #   cpg-drake sweep models/sweeps/example_flat.yaml --workers 2
 #
-# Format: see the docstring of cpg_drake/sweep.py.
+# Format: see the docstring of cpg_drake/studies/sweep/spec.py.
 name: example_flat
 description: "Flat ground, 1 s runs: speed_mps x gait (trot, walk)"
 # No base_scenario: the Scenario defaults (trot on flat ground).

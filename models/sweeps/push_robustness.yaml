@@ -5,7 +5,7 @@
 #
 #   cpg-drake sweep models/sweeps/push_robustness.yaml --workers 2
 #
-# Format: see the docstring of cpg_drake/sweep.py.
+# Format: see the docstring of cpg_drake/studies/sweep/spec.py.
 name: push_robustness
 description: "Push recovery: force x direction x gait phase (base push_2000N)"
 base_scenario: push_2000N

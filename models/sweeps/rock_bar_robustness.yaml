@@ -5,7 +5,7 @@
 #
 #   cpg-drake sweep models/sweeps/rock_bar_robustness.yaml --workers 2
 #
-# Format: see the docstring of cpg_drake/sweep.py.
+# Format: see the docstring of cpg_drake/studies/sweep/spec.py.
 name: rock_bar_robustness
 description: "Rock bars: terrain seed x maximum bar height (base rock_bars)"
 base_scenario: rock_bars
