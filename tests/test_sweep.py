@@ -7,7 +7,10 @@ and behaves according to the scenario's ``terrain.seed``.
 """
 
 import json
+import multiprocessing
 import os
+import signal
+import threading
 import time
 from pathlib import Path
 
@@ -30,6 +33,7 @@ from cpg_drake.studies.sweep.spec import (LoadSweep, ParseSweep, RunId,
 SEED_RAISES = 7
 SEED_CRASHES = 13
 SEED_HANGS = 99
+SEED_SEGFAULTS = 11
 _CALLS = []
 
 
@@ -40,6 +44,8 @@ def _FakeRun(scenario_yaml, run_dir, name):
     _CALLS.append((seed, speed))
     if seed == SEED_CRASHES:
         os._exit(1)  # the worker process dies
+    if seed == SEED_SEGFAULTS:
+        os.kill(os.getpid(), signal.SIGSEGV)  # as a crash in C++ would
     if seed == SEED_RAISES:
         raise RuntimeError("deliberate failure")
     if seed == SEED_HANGS:
@@ -320,44 +326,71 @@ def test_results_file_tolerates_a_truncated_last_line(tmp_path):
 
 def test_local_pool_records_failures_crashes_and_timeouts(tmp_path):
     sweep = _Sweep({"terrain.seed": [0, SEED_CRASHES, 2, SEED_RAISES,
-                                     SEED_HANGS, 4, 6]}, timeout_s=3.0)
+                                     SEED_HANGS, 4, SEED_SEGFAULTS, 6]},
+                   timeout_s=3.0)
     start = time.perf_counter()
     results = RunSweep(sweep, tmp_path, workers=2, run_fn=_FakeRun,
                        progress=False)
     assert time.perf_counter() - start < 30
     by_seed = {r["point"]["terrain.seed"]: r for r in results}
-    assert len(by_seed) == 7
+    assert len(by_seed) == 8
     crashed = by_seed[SEED_CRASHES]
     assert crashed["status"] == "crashed" and not crashed["success"]
     assert "exit code 1" in crashed["error"]
+    assert crashed["pid"] != os.getpid() and crashed["wall_time_s"] < 2.0
+    segfault = by_seed[SEED_SEGFAULTS]
+    assert segfault["status"] == "crashed"
+    assert "killed by SIGSEGV" in segfault["error"]
     assert by_seed[SEED_RAISES]["status"] == "failed"
     assert "deliberate failure" in by_seed[SEED_RAISES]["error"]
     hung = by_seed[SEED_HANGS]
-    assert hung["status"] == "crashed" and "timed out" in hung["error"]
+    assert hung["status"] == "crashed"
+    assert hung["error"] == "timed out after 3 s (the worker was killed)"
+    assert 3.0 <= hung["wall_time_s"] < 10.0
     for seed in (0, 2, 4, 6):
         assert by_seed[seed]["status"] == "ok" and by_seed[seed]["success"]
         assert by_seed[seed]["backend"] == "local"
         assert by_seed[seed]["pid"] != os.getpid()
-    assert len(_Lines(tmp_path / "results.jsonl")) == 7
-    assert (tmp_path / "workers.log").exists()
+    assert len(_Lines(tmp_path / "results.jsonl")) == 8
+    # The workers' output, and which run each had.
+    log = (tmp_path / "workers.log").read_text()
+    assert f"worker pid {crashed['pid']}: test[1] ({crashed['run_id']})" \
+        in log
     summary = (tmp_path / "summary.md").read_text()
-    assert "crashed (worker died or timed out): 2" in summary
+    assert "crashed (worker died or timed out): 3" in summary
     assert "failed (exception): 1" in summary
 
 
-def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch,
+                                                    workers):
     # As when a script calls RunSweep without the __main__ guard, or the
     # workers' environment is broken: not the runs' fault, so stop.
-    monkeypatch.setattr(backends, "_WorkerMain", _DieAtStart)
+    monkeypatch.setattr(backends, "_WorkerInit", _DieAtStart)
+    start = time.perf_counter()
     with pytest.raises(WorkerStartError, match="failed to start .*exit code "
                                                "3"):
-        RunSweep(_Sweep({"terrain.seed": [0, 2]}), tmp_path, workers=1,
-                 run_fn=_FakeRun, progress=False)
+        RunSweep(_Sweep({"terrain.seed": [0, 2, 4]}), tmp_path,
+                 workers=workers, run_fn=_FakeRun, progress=False)
+    assert time.perf_counter() - start < 30
     assert not (tmp_path / "results.jsonl").exists()
 
 
-def _DieAtStart(conn, log_path):
+def test_an_initializer_that_raises_stops_the_sweep(tmp_path, monkeypatch):
+    monkeypatch.setattr(backends, "_WorkerInit", _RaiseAtStart)
+    with pytest.raises(WorkerStartError, match="exit code 1"):
+        RunSweep(_Sweep({"terrain.seed": [0]}), tmp_path, workers=1,
+                 run_fn=_FakeRun, progress=False)
+    # pebble logs the initializer's traceback (here, before any redirect).
+    assert not (tmp_path / "results.jsonl").exists()
+
+
+def _DieAtStart(log_path):
     os._exit(3)
+
+
+def _RaiseAtStart(log_path):
+    raise ImportError("no module named 'broken_dependency'")
 
 
 # ---------------------------------------------------------------------------
@@ -487,6 +520,28 @@ def _InterruptAtSeed5(scenario_yaml, run_dir, name):
     if yaml.safe_load(scenario_yaml)["terrain"]["seed"] == 5:
         raise KeyboardInterrupt  # as ^C in the middle of the sweep
     return _FakeRun(scenario_yaml, run_dir, name)
+
+
+def test_interrupting_the_local_pool_keeps_finished_runs(tmp_path):
+    sweep = _Sweep({"terrain.seed": [0, 2, SEED_HANGS, 4]})
+    # ^C while a run hangs (no timeout_s): the sweep stops at once.
+    timer = threading.Timer(4.0, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            RunSweep(sweep, tmp_path, workers=2, run_fn=_FakeRun,
+                     progress=False)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - start < 20
+    seeds = sorted(json.loads(line)["point"]["terrain.seed"]
+                   for line in _Lines(tmp_path / "results.jsonl"))
+    assert seeds == [0, 2, 4]
+    assert "runs recorded: 3 of 4 (1 not run yet)" in \
+        (tmp_path / "summary.md").read_text()
+    assert not [p for p in multiprocessing.active_children()
+                if p.name == "pebble_pool_worker"]
 
 
 def test_an_interrupted_sweep_keeps_finished_runs_and_resumes(tmp_path):

@@ -6,21 +6,24 @@ the run's record (``status``, ``metrics``, ``error``, timings, ``host``,
 ``pid``). A run that raises is ``failed``; a run whose worker died or timed
 out is ``crashed``; the other runs go on either way.
 
-* Local (``LocalOutcomes``, the default): ``workers`` processes started
-  with the ``spawn`` method. Not ``fork``: the parent has threads by then
-  (tqdm's monitor, OpenBLAS's pool, in a notebook Meshcat's server and
-  ZMQ), and a forked child inherits their locks but not the threads, which
-  can deadlock; pydrake does not promise to be fork-safe. Each worker gets
-  one run at a time (scenario YAML in, metrics out) and builds its own
-  diagram (diagrams, contexts and config structs do not pickle), so when a
-  worker dies the run it had is known: it is recorded as ``crashed`` with
-  the exit code or signal, and a fresh worker takes the next run. The
-  workers' stdout and stderr go to ``DIR/workers.log`` (Drake's warnings
-  would break the progress bar). A worker that dies before it is ready
-  stops the sweep with a ``WorkerStartError``. Scripts that call
-  ``RunSweep`` need the usual ``if __name__ == "__main__":`` guard, and a
-  custom ``run_fn`` must be a module-level function of an importable
-  module.
+* Local (``LocalOutcomes``, the default): a ``pebble.ProcessPool`` of
+  worker processes started with the ``spawn`` method. Not ``fork``: the
+  parent has threads by then (tqdm's monitor, OpenBLAS's pool, pebble's own,
+  in a notebook Meshcat's server and ZMQ), and a forked child inherits
+  their locks but not the threads, which can deadlock; pydrake does not
+  promise to be fork-safe. Each worker takes one run at a time (scenario
+  YAML in, metrics out) and builds its own diagram (diagrams, contexts and
+  config structs do not pickle). pebble kills a worker whose run exceeds
+  ``timeout_s`` and reports a worker that died as ``ProcessExpired`` for
+  that run alone (``concurrent.futures`` fails every pending run with
+  ``BrokenProcessPool`` instead, and has no per-run timeout); a fresh
+  worker takes the next run. The workers' stdout and stderr go to
+  ``DIR/workers.log`` (Drake's warnings would break the progress bar).
+  When the workers die before taking any run, the sweep stops with a
+  ``WorkerStartError`` (a broken environment, not the runs' fault). Scripts
+  that call ``RunSweep`` need the usual ``if __name__ == "__main__":``
+  guard, and a custom ``run_fn`` must be a module-level function of an
+  importable module.
 * Dask (``DaskOutcomes``): ``scheduler`` is the address of a running Dask
   scheduler (or a ``distributed.Client``); cpg-drake must be installed on
   every worker. Start workers with one thread each, e.g. ``dask worker
@@ -34,7 +37,9 @@ out is ``crashed``; the other runs go on either way.
   another, for debugging; a crash ends the sweep.
 """
 
-import json
+import collections
+import concurrent.futures
+import multiprocessing
 import os
 import pickle
 import signal
@@ -49,10 +54,15 @@ from cpg_drake.studies.sweep.spec import JsonSafe
 
 WORKERS_LOG = "workers.log"
 
+# How often the local pool's futures are looked at while none finishes: the
+# start time (and so the wall time) of a run that crashes is known to
+# within this.
+_POLL_S = 0.2
+
 
 class WorkerStartError(RuntimeError):
-    """A local worker process died before it was ready (an environment
-    problem, not a run's): the sweep stops."""
+    """The local worker processes died before taking any run (an
+    environment problem, not a run's): the sweep stops."""
 
 
 def OneLine(e: BaseException) -> str:
@@ -88,6 +98,13 @@ def ExecuteTask(task: dict) -> dict:
     return outcome
 
 
+def _FailedOutcome(error: str) -> dict:
+    return {"status": STATUS_FAILED, "metrics": None, "error": error,
+            "host": socket.gethostname(), "pid": os.getpid(),
+            "wall_time_s": 0.0, "started_at": IsoTime(),
+            "finished_at": IsoTime()}
+
+
 def InProcessOutcomes(tasks):
     """Runs tasks in this process, one after another; yields (task,
     outcome)."""
@@ -98,58 +115,59 @@ def InProcessOutcomes(tasks):
 # ----------------------------------------------------------------------------
 # The local pool.
 
-def _ExecutePayload(payload: bytes) -> dict:
+def _WorkerInit(log_path) -> None:
+    """Starts a local worker (pebble's initializer): its fds 1 and 2 (so
+    also Drake's C++ output) go to the log file."""
+    if log_path:
+        fd = os.open(log_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
+    print(f"[{IsoTime()}] worker pid {os.getpid()} started", flush=True)
+
+
+def _PoolTask(payload: bytes) -> dict:
+    """Runs one pickled task in a local worker. The task travels pickled so
+    that a run function the worker cannot import fails that run, not the
+    worker (pebble would lose the run)."""
     try:
         task = pickle.loads(payload)
     except Exception as e:
-        return {"status": STATUS_FAILED, "metrics": None,
-                "error": f"the worker could not load the task: {OneLine(e)}",
-                "host": socket.gethostname(), "pid": os.getpid(),
-                "wall_time_s": 0.0, "started_at": IsoTime(),
-                "finished_at": IsoTime()}
-    return ExecuteTask(task)
-
-
-
-def _WorkerMain(conn, log_path) -> None:
-    """A local worker: one pickled task in, one JSON outcome out, until an
-    empty message or the pipe closes."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles ^C
-    if log_path:
-        try:
-            fd = os.open(log_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT,
-                         0o666)
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os.dup2(fd, 1)
-            os.dup2(fd, 2)
-            os.close(fd)
-            print(f"[{IsoTime()}] worker pid {os.getpid()} started",
-                  flush=True)
-        except OSError:
-            pass
+        return _FailedOutcome(f"the worker could not load the task: "
+                              f"{OneLine(e)}")
+    # Which run each worker had, for the output in the log around a crash.
+    print(f"[{IsoTime()}] worker pid {os.getpid()}: {task['name']} "
+          f"({task['run_id']})", flush=True)
     try:
-        conn.send_bytes(_READY)
-    except (OSError, ValueError):
-        return
-    while True:
-        try:
-            payload = conn.recv_bytes()
-        except (EOFError, OSError):
-            return
-        if not payload:
-            return
-        outcome = _ExecutePayload(payload)
+        return ExecuteTask(task)
+    except BaseException as e:  # in a worker, even ^C is the run's failure
+        return _FailedOutcome(OneLine(e))
+    finally:
         sys.stdout.flush()
         sys.stderr.flush()
-        try:
-            conn.send_bytes(json.dumps(outcome).encode("utf-8"))
-        except (OSError, ValueError):
-            return
 
 
-_READY = b"ready"
+class _TrackingContext:
+    """A multiprocessing context that remembers the worker processes it
+    started. pebble forgets a worker that dies before taking a run, and its
+    exit code is what says why it could not start."""
 
+    def __init__(self, start_method: str):
+        self._context = multiprocessing.get_context(start_method)
+        self.processes = []
+
+    def Process(self, *args, **kwargs):
+        """The context's Process, remembered."""
+        process = self._context.Process(*args, **kwargs)
+        self.processes.append(process)
+        return process
+
+    def __getattr__(self, name):
+        if name.startswith("_"):  # (never for pickling's lookups)
+            raise AttributeError(name)
+        return getattr(self._context, name)  # Pipe, RLock, ...
 
 
 def _ExitReason(exitcode) -> str:
@@ -164,129 +182,99 @@ def _ExitReason(exitcode) -> str:
     return f"the worker process died (exit code {exitcode})"
 
 
-class _LocalWorker:
-    def __init__(self, ctx, log_path, number):
-        parent, child = ctx.Pipe(duplex=True)
-        self.process = ctx.Process(target=_WorkerMain,
-                                   args=(child, log_path),
-                                   name=f"cpg-sweep-worker-{number}",
-                                   daemon=True)
-        self.process.start()
-        child.close()
-        self.conn = parent
-        self.task = None
-        self.started = None
-        self.ready = False
-
-    def Stop(self, wait_s: float) -> None:
-        try:
-            if self.task is None and self.process.is_alive():
-                self.conn.send_bytes(b"")
-                self.process.join(wait_s)
-        except (OSError, ValueError):
-            pass
-        if self.process.is_alive():
-            self.process.terminate()
-            self.process.join(2.0)
-        if self.process.is_alive():
-            self.process.kill()
-            self.process.join(2.0)
-        self.conn.close()
+def _StartError(context, start_method, log_path) -> WorkerStartError:
+    dead = [p for p in context.processes if p.exitcode not in (None, 0)]
+    reason = _ExitReason(dead[-1].exitcode) if dead else \
+        "the worker processes died"
+    return WorkerStartError(
+        f"a local sweep worker failed to start ({reason}); see "
+        f"{log_path or 'its output'} and any error printed above. A script "
+        f"that calls RunSweep must do so under `if __name__ == "
+        f"'__main__':` (workers are started with {start_method!r})")
 
 
-def LocalOutcomes(tasks, workers, start_method, timeout_s, log_path):
-    """Runs tasks on ``workers`` local processes; yields (task, outcome) as
-    each finishes. A worker that dies or times out is replaced.
+def _CrashOutcome(reason, pid, started) -> dict:
+    return {"status": STATUS_CRASHED, "metrics": None, "error": reason,
+            "host": socket.gethostname(), "pid": pid,
+            "wall_time_s": time.time() - started,
+            "started_at": IsoTime(started),
+            "finished_at": IsoTime()}
+
+
+def LocalOutcomes(tasks, workers: int, start_method: str = "spawn",
+                  timeout_s=None, log_path=None):
+    """Runs tasks on ``workers`` local processes (a ``pebble.ProcessPool``);
+    yields (task, outcome) as each finishes.
+
+    Args:
+        tasks: The tasks, in the order to start them.
+        workers: The number of worker processes (>= 1).
+        start_method: The multiprocessing start method.
+        timeout_s: The wall-clock limit of one run (from when a worker takes
+            it), or None; a run past it is killed and ``crashed``.
+        log_path: Where the workers' stdout and stderr go (None: here).
 
     Raises:
-        WorkerStartError: a worker died before it was ready.
+        WorkerStartError: the workers died before taking any run.
     """
-    import multiprocessing
-    from multiprocessing.connection import wait
+    import pebble
+    from concurrent.futures.process import BrokenProcessPool
 
-    ctx = multiprocessing.get_context(start_method)
-    pending = list(reversed(tasks))
-    pool = []
-    started = 0
+    context = _TrackingContext(start_method)
+    pool = pebble.ProcessPool(max_workers=workers, initializer=_WorkerInit,
+                              initargs=(log_path,), context=context)
+    pending = collections.deque(tasks)
+    # future -> [task, the last time it was seen not yet running, whether
+    # it was seen running]: a run that crashes started after that time.
+    running = {}
     try:
-        while pending or any(w.task is not None for w in pool):
-            for worker in [w for w in pool if w.task is None and
-                           not w.process.is_alive()]:
-                worker.Stop(0.0)  # died while idle (killed from outside)
-                pool.remove(worker)
-            while pending and (len(pool) < workers or
-                               any(w.task is None for w in pool)):
-                idle = [w for w in pool if w.task is None]
-                if idle:
-                    worker = idle[0]
-                else:
-                    started += 1
-                    worker = _LocalWorker(ctx, log_path, started)
-                    pool.append(worker)
-                task = pending.pop()
-                worker.task, worker.started = task, time.time()
+        while pending or running:
+            # A few runs queued beyond the busy workers keep them busy; the
+            # rest wait here, so stopping drops them at once.
+            while pending and len(running) < 2 * workers:
+                task = pending.popleft()
                 try:
-                    worker.conn.send_bytes(pickle.dumps(task))
-                except (OSError, ValueError):
-                    pass  # died already: found below by its sentinel
-            busy = [w for w in pool if w.task is not None]
-            wait_s = 1.0
-            if timeout_s:
-                wait_s = max(0.01, min([wait_s] + [
-                    w.started + timeout_s - time.time() for w in busy
-                    if w.ready]))
-            ready = set(wait([w.conn for w in busy] +
-                             [w.process.sentinel for w in busy], wait_s))
-            for worker in busy:
-                outcome = None
-                if worker.conn in ready or worker.process.sentinel in ready:
-                    try:
-                        while outcome is None and worker.conn.poll():
-                            message = worker.conn.recv_bytes()
-                            if message == _READY:
-                                worker.ready = True
-                                worker.started = time.time()  # for timeout_s
-                            else:
-                                outcome = json.loads(message)
-                    except (EOFError, OSError):
-                        outcome = None
-                    if outcome is None and not worker.process.is_alive():
-                        worker.process.join(1.0)
-                        reason = _ExitReason(worker.process.exitcode)
-                        if not worker.ready:
-                            raise WorkerStartError(
-                                f"a local sweep worker failed to start "
-                                f"({reason}); see its error above. A script "
-                                f"that calls RunSweep must do so under "
-                                f"`if __name__ == '__main__':` (workers are "
-                                f"started with {start_method!r})")
-                        outcome = _CrashOutcome(worker, reason)
-                elif timeout_s and worker.ready and \
-                        time.time() - worker.started > timeout_s:
-                    worker.process.kill()
-                    worker.process.join(2.0)
+                    future = pool.schedule(_PoolTask,
+                                           args=(pickle.dumps(task),),
+                                           timeout=timeout_s)
+                except RuntimeError:  # "Unexpected error within the Pool"
+                    raise _StartError(context, start_method,
+                                      log_path) from None
+                running[future] = [task, time.time(), False]
+            done, _ = concurrent.futures.wait(
+                running, timeout=_POLL_S,
+                return_when=concurrent.futures.FIRST_COMPLETED)
+            now = time.time()
+            for future, entry in running.items():
+                if future not in done and not entry[2]:
+                    if future.running():
+                        entry[2] = True
+                    else:
+                        entry[1] = now
+            broken = False
+            for future in done:
+                task, started, _ = running.pop(future)
+                try:
+                    outcome = future.result()
+                except concurrent.futures.TimeoutError:
                     outcome = _CrashOutcome(
-                        worker, f"timed out after {timeout_s:g} s (the worker"
-                                f" was killed)")
-                if outcome is None:
+                        f"timed out after {timeout_s:g} s (the worker was "
+                        f"killed)", None, started)
+                except pebble.ProcessExpired as e:
+                    outcome = _CrashOutcome(_ExitReason(e.exitcode), e.pid,
+                                            started)
+                except BrokenProcessPool:
+                    broken = True  # every worker died without a run
                     continue
-                task = worker.task
-                worker.task = None
-                if not worker.process.is_alive():
-                    worker.Stop(0.0)
-                    pool.remove(worker)
+                except Exception as e:  # pebble's own trouble with this run
+                    outcome = _CrashOutcome(f"the local pool: {OneLine(e)}",
+                                            None, started)
                 yield task, outcome
+            if broken or (running and not done and not pool.active):
+                raise _StartError(context, start_method, log_path)
     finally:
-        for worker in pool:
-            worker.Stop(2.0 if worker.task is None else 0.0)
-
-
-def _CrashOutcome(worker, reason) -> dict:
-    return {"status": STATUS_CRASHED, "metrics": None, "error": reason,
-            "host": socket.gethostname(), "pid": worker.process.pid,
-            "wall_time_s": time.time() - worker.started,
-            "started_at": IsoTime(worker.started),
-            "finished_at": IsoTime()}
+        pool.stop()
+        pool.join()
 
 
 # ----------------------------------------------------------------------------
