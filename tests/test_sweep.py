@@ -284,11 +284,17 @@ def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
                      progress=False)
     assert _CALLS == [] and len(_Lines(tmp_path / "results.jsonl")) == 6
     assert [r["run_id"] for r in again] == [r["run_id"] for r in results]
+    results_file = tmp_path / "results.jsonl"
+    assert capsys.readouterr().err == (
+        f"resuming: 6 of 6 runs already in {results_file}; nothing to "
+        f"run\n")
 
     RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun, progress=False,
              retry_failed=True)
     assert sorted(_CALLS) == [(SEED_RAISES, 0.3), (SEED_RAISES, 0.5)]
     assert len(_Lines(tmp_path / "results.jsonl")) == 8
+    assert f"resuming: 4 of 6 runs already in {results_file}; 2 failed or " \
+           f"crashed runs run again\n" in capsys.readouterr().err
 
     # A bigger sweep in the same directory runs only the new points.
     _CALLS.clear()
@@ -296,6 +302,14 @@ def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
                      "terrain.seed": [0, 1, SEED_RAISES]})
     RunSweep(bigger, tmp_path, workers=0, run_fn=_FakeRun, progress=False)
     assert sorted(_CALLS) == [(0, 0.4), (1, 0.4), (SEED_RAISES, 0.4)]
+    assert f"resuming: 6 of 9 runs already in {results_file}\n" in \
+        capsys.readouterr().err
+
+
+def test_a_fresh_sweep_says_nothing_about_resuming(tmp_path, capsys):
+    RunSweep(_Sweep({"terrain.seed": [0, 2]}), tmp_path, workers=0,
+             run_fn=_FakeRun, progress=False)
+    assert "resuming" not in capsys.readouterr().err
 
 
 def test_results_file_tolerates_a_truncated_last_line(tmp_path):
@@ -466,6 +480,8 @@ def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
     assert Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
                 "--overrides", "{duration_s: 0.3}", "--no-progress"]) == 0
     assert len(_Lines(out / "results.jsonl")) == 4
+    assert f"resuming: 4 of 4 runs already in {out / 'results.jsonl'}" in \
+        capsys.readouterr().err
     assert Cli(["sweep", sweep_file, "--out", str(out), "--summary-only",
                 "--overrides", "{duration_s: 0.3}"]) == 0
     assert f"wrote {out / 'summary.md'} (4 runs)" in capsys.readouterr().out

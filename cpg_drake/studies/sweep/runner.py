@@ -11,7 +11,8 @@ heat maps (``report``), ``sweep.yaml`` (the sweep as parsed) and
 ``workers.log`` (the local workers' stdout and stderr, ``backends``).
 
 Rerunning the same sweep skips every run already recorded (with
-``retry_failed``, failed and crashed runs are run again).
+``retry_failed``, failed and crashed runs are run again), and says how many
+it skipped.
 """
 
 import os
@@ -112,6 +113,13 @@ def RunSweep(sweep: Sweep, out_dir, workers: typing.Optional[int] = None,
             done[run_id] = record
     todo = [run for run in runs if run.run_id not in done]
     by_id = {run.run_id: run for run in runs}
+    if done:
+        retried = sum(run.run_id in latest for run in todo)
+        print(f"resuming: {len(done)} of {len(runs)} runs already in "
+              f"{results_path}"
+              + (f"; {retried} failed or crashed runs run again"
+                 if retried else "")
+              + ("; nothing to run" if not todo else ""), file=sys.stderr)
 
     if scheduler is not None:
         backend = "dask"
