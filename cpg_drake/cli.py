@@ -226,10 +226,11 @@ def _Sweep(args) -> int:
     from cpg_drake.studies.sweep.report import SUMMARY_FILE, SummarizeSweep
     from cpg_drake.studies.sweep.results import (RESULTS_FILE, STATUS_OK,
                                                  ReadResults)
-    from cpg_drake.studies.sweep.runner import RunSweep
-    from cpg_drake.studies.sweep.spec import FormatPoint, LoadSweep, SafeName
+    from cpg_drake.studies.sweep.runner import DefaultOutDir, RunSweep
+    from cpg_drake.studies.sweep.spec import FormatPoint, LoadSweep
 
     sweep = LoadSweep(args.sweep_file)
+    extra = None
     if args.overrides:
         try:
             extra = yaml.safe_load(args.overrides)
@@ -245,20 +246,19 @@ def _Sweep(args) -> int:
     if args.workers is not None and args.scheduler:
         raise CliError("use --workers (local pool) or --scheduler (Dask), "
                        "not both")
-    out = Path(args.out or Path("out") / "sweeps" / SafeName(sweep.name))
+    out = Path(args.out) if args.out else DefaultOutDir(sweep.name, extra)
     if args.dry_run:
         runs = sweep.Runs()
-        print(f"{sweep.name}: {len(runs)} runs, all valid")
+        print(f"{sweep.name}: {len(runs)} runs, all valid; output: {out}")
         for run in runs[:20]:
             print(f"  {run.index:4d} {run.run_id} {FormatPoint(run.point)}")
         if len(runs) > 20:
             print(f"  ... and {len(runs) - 20} more")
         return 0
     if args.summary_only:
-        ids = {run.run_id for run in sweep.Runs()}
-        results = [r for r in ReadResults(out / RESULTS_FILE)
-                   if r["run_id"] in ids]
-        stats = SummarizeSweep(results, out, sweep)
+        ids = [run.run_id for run in sweep.Runs()]
+        stats = SummarizeSweep(ReadResults(out / RESULTS_FILE), out, sweep,
+                               run_ids=ids)
         print(f"wrote {stats['summary_md']} ({stats['runs_recorded']} runs)")
         return 0
     try:
@@ -303,7 +303,9 @@ def _AddSweepParser(sub) -> None:
                         "tcp://host:8786, to run on its workers (needs the "
                         "dask extra; default: none, the local pool)")
     p.add_argument("--out", metavar="DIR",
-                   help="output directory (default out/sweeps/<name>)")
+                   help="output directory (default out/sweeps/<name>, with "
+                        "--overrides out/sweeps/<name>-<hash of the "
+                        "overrides>)")
     p.add_argument("--overrides", metavar="YAML",
                    help="a YAML mapping merged into the sweep's overrides, "
                         "e.g. '{duration_s: 0.5}' for a quick check "
@@ -312,8 +314,8 @@ def _AddSweepParser(sub) -> None:
                    help="run failed and crashed runs again (default: off, "
                         "they count as done)")
     p.add_argument("--dry-run", action="store_true",
-                   help="resolve and validate every run, list them, run "
-                        "nothing (default: off)")
+                   help="resolve and validate every run, list them and the "
+                        "output directory, run nothing (default: off)")
     p.add_argument("--summary-only", action="store_true",
                    help="rewrite the summary and heat maps from "
                         "DIR/results.jsonl, run nothing (default: off)")

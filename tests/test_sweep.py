@@ -26,7 +26,7 @@ from cpg_drake.studies.sweep.backends import WorkerStartError
 from cpg_drake.studies.sweep.report import SummarizeSweep
 from cpg_drake.studies.sweep.results import (AppendResult, LatestResults,
                                              ReadResults)
-from cpg_drake.studies.sweep.runner import RunSweep
+from cpg_drake.studies.sweep.runner import DefaultOutDir, RunSweep
 from cpg_drake.studies.sweep.spec import (LoadSweep, ParseSweep, RunId,
                                           ShippedSweepsDir)
 
@@ -312,6 +312,46 @@ def test_a_fresh_sweep_says_nothing_about_resuming(tmp_path, capsys):
     assert "resuming" not in capsys.readouterr().err
 
 
+def test_sweeps_with_other_overrides_do_not_mix(tmp_path, capsys):
+    fields = {"speed_mps": [0.3, 0.5], "terrain.seed": [0, 1]}
+    short = _Sweep(fields, overrides={"duration_s": 0.3})
+    longer = _Sweep(fields, overrides={"duration_s": 0.4})
+    # Other overrides, other scenarios: other run ids.
+    assert not {r.run_id for r in short.Runs()} & \
+        {r.run_id for r in longer.Runs()}
+    # Into one directory: the second runs everything anew, and its summary
+    # counts its own runs only (the file holds both).
+    RunSweep(short, tmp_path, workers=0, run_fn=_FakeRun, progress=False)
+    _CALLS.clear()
+    results = RunSweep(longer, tmp_path, workers=0, run_fn=_FakeRun,
+                       progress=False)
+    assert len(_CALLS) == 4 and len(results) == 4
+    assert "resuming" not in capsys.readouterr().err
+    assert len(_Lines(tmp_path / "results.jsonl")) == 8
+    assert {yaml.safe_load(r["scenario_yaml"])["duration_s"]
+            for r in results} == {0.4}
+    summary = (tmp_path / "summary.md").read_text()
+    assert "runs recorded: 4 of 4\n" in summary
+    assert '* overrides: `{"duration_s": 0.4}`' in summary
+    stats = json.loads((tmp_path / "summary.json").read_text())
+    assert stats["runs_recorded"] == 4
+    assert sum(t["runs"] for t in stats["per_field"]["speed_mps"].values()) \
+        == 4
+    # A summary from the file, limited to one sweep's runs.
+    out = tmp_path / "short"
+    stats = SummarizeSweep(ReadResults(tmp_path / "results.jsonl"), out,
+                           short, run_ids=[r.run_id for r in short.Runs()])
+    assert stats["runs_recorded"] == 4 and stats["runs_pending"] == 0
+    # And by default, the command line keeps them in separate directories.
+    assert DefaultOutDir("test") == DefaultOutDir("test", {}) == \
+        Path("out/sweeps/test")
+    a = DefaultOutDir("test", {"duration_s": 0.3})
+    b = DefaultOutDir("test", {"duration_s": 0.4})
+    assert a != b and a.parent == b.parent == Path("out/sweeps")
+    assert a.name.startswith("test-") and a == DefaultOutDir(
+        "test", {"duration_s": 0.3})
+
+
 def test_results_file_tolerates_a_truncated_last_line(tmp_path):
     path = tmp_path / "results.jsonl"
     AppendResult(path, {"run_id": "a", "status": "ok"})
@@ -459,7 +499,17 @@ def test_summary_and_heat_maps(tmp_path):
 def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
     sweep_file = str(ShippedSweepsDir() / "example_flat.yaml")
     assert Cli(["sweep", sweep_file, "--dry-run"]) == 0
-    assert "example_flat: 4 runs, all valid" in capsys.readouterr().out
+    assert "example_flat: 4 runs, all valid; output: " \
+           f"{Path('out/sweeps/example_flat')}\n" in capsys.readouterr().out
+    # With --overrides, the default output directory is another one.
+    outs = set()
+    for overrides in ("{duration_s: 0.3}", "{duration_s: 0.4}"):
+        assert Cli(["sweep", sweep_file, "--dry-run", "--overrides",
+                    overrides]) == 0
+        outs.add(capsys.readouterr().out.splitlines()[0].split(
+            "output: ")[1])
+    assert len(outs) == 2 and all(o.startswith(
+        str(Path("out/sweeps/example_flat-"))) for o in outs)
     out = tmp_path / "flat"
     code = Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
                 "--overrides", "{duration_s: 0.3}", "--no-progress"])

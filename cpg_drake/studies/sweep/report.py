@@ -207,7 +207,9 @@ def _MdCell(text) -> str:
 
 
 def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
-                   axes: typing.Optional[typing.List[str]] = None) -> dict:
+                   axes: typing.Optional[typing.List[str]] = None,
+                   run_ids: typing.Optional[typing.Iterable[str]] = None
+                   ) -> dict:
     """Writes ``summary.md``, ``summary.json`` and the heat maps.
 
     Args:
@@ -218,6 +220,9 @@ def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
             without it, the fields are the records' point keys.
         axes: Heat-map axes (default ``sweep.axes`` or the first two
             fields).
+        run_ids: Count only the records of these runs (e.g. the ids of
+            ``sweep.Runs()``: a results file may also hold the runs of the
+            same sweep with other overrides); default every record given.
 
     Returns:
         The statistics written to ``summary.json``, with the file paths.
@@ -225,6 +230,9 @@ def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     results = _Dedupe(results)
+    if run_ids is not None:
+        run_ids = set(run_ids)
+        results = [r for r in results if r["run_id"] in run_ids]
     results.sort(key=lambda r: (r.get("index", 0), r["run_id"]))
     if sweep is not None:
         fields = sweep.field_paths

@@ -5,16 +5,20 @@ appends a record as each finishes, and writes the summary.
     cpg-drake sweep models/sweeps/example_flat.yaml --workers 2
     cpg-drake sweep SWEEP.yaml --scheduler tcp://host:8786 --out DIR
 
-Outputs (DIR, default ``out/sweeps/<name>``):
+Outputs (DIR, default ``out/sweeps/<name>``, see ``DefaultOutDir``):
 ``results.jsonl`` (``results``), ``summary.md``, ``summary.json`` and the
 heat maps (``report``), ``sweep.yaml`` (the sweep as parsed) and
 ``workers.log`` (the local workers' stdout and stderr, ``backends``).
 
 Rerunning the same sweep skips every run already recorded (with
 ``retry_failed``, failed and crashed runs are run again), and says how many
-it skipped.
+it skipped. Runs are known by their id, which hashes the resolved scenario:
+a sweep run again with other overrides runs anew, and its summary counts
+its own runs only, whatever else the results file holds.
 """
 
+import hashlib
+import json
 import os
 import pickle
 import sys
@@ -31,7 +35,7 @@ from cpg_drake.studies.sweep.results import (RESULTS_FILE, STATUS_OK,
                                              AppendResult, CutPartialLine,
                                              LatestResults, MakeRecord,
                                              ReadResults)
-from cpg_drake.studies.sweep.spec import Sweep
+from cpg_drake.studies.sweep.spec import JsonSafe, SafeName, Sweep
 
 
 def RunScenarioYaml(scenario_yaml: str, out_dir=None, name: str = "") -> dict:
@@ -49,6 +53,20 @@ def DefaultWorkers() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:
         return max(1, os.cpu_count() or 1)
+
+
+def DefaultOutDir(sweep_name: str,
+                  extra_overrides: typing.Optional[dict] = None) -> Path:
+    """``out/sweeps/<name>``, or with ``extra_overrides`` (``cpg-drake sweep
+    --overrides``) ``out/sweeps/<name>-<8 hex digits of their hash>``: the
+    same sweep with other overrides gets its own summary and heat maps."""
+    out = Path("out") / "sweeps" / SafeName(sweep_name)
+    if not extra_overrides:
+        return out
+    key = json.dumps(JsonSafe(extra_overrides), sort_keys=True,
+                     separators=(",", ":"))
+    return out.with_name(f"{out.name}-"
+                         f"{hashlib.sha256(key.encode()).hexdigest()[:8]}")
 
 
 def RunSweep(sweep: Sweep, out_dir, workers: typing.Optional[int] = None,
@@ -171,6 +189,8 @@ def RunSweep(sweep: Sweep, out_dir, workers: typing.Optional[int] = None,
                 close()  # stops the pool's workers, cancels Dask futures
     finally:
         bar.close()
+        # Only this sweep's runs: the file may hold other runs too (another
+        # sweep into the same directory, or other overrides).
         results = []
         for run in runs:
             record = new.get(run.run_id) or done.get(run.run_id)
@@ -178,7 +198,7 @@ def RunSweep(sweep: Sweep, out_dir, workers: typing.Optional[int] = None,
                 results.append(dict(record, index=run.index))
         if summarize:
             try:
-                SummarizeSweep(results, out, sweep)
+                SummarizeSweep(results, out, sweep, run_ids=ids)
             except Exception as e:  # never hide the sweep's own error
                 warnings.warn(f"could not write the sweep summary: "
                               f"{OneLine(e)}")
