@@ -6,25 +6,34 @@ Most tests inject ``_FakeRun`` (no simulation): it reads the scenario YAML
 and behaves according to the scenario's ``terrain.seed``.
 """
 
-import argparse
 import json
+import multiprocessing
 import os
+import signal
+import threading
 import time
+from pathlib import Path
 
 import pytest
 import yaml
 
 from cpg_drake.simulation.scenarios import Scenario
 
-from cpg_drake.studies.sweep.runner import (AddSweepParser, AppendResult, LatestResults,
-                             LoadSweep, ParseFieldPath, ParseSweep,
-                             ReadResults, RunId, RunSweep, SetField,
-                             ShippedSweepsDir, SummarizeSweep,
-                             WorkerStartError)
+from cpg_drake.cli import main as Cli
+from cpg_drake.simulation.fields import ParseFieldPath, SetField
+from cpg_drake.studies.sweep import backends
+from cpg_drake.studies.sweep.backends import WorkerStartError
+from cpg_drake.studies.sweep.report import SummarizeSweep
+from cpg_drake.studies.sweep.results import (AppendResult, LatestResults,
+                                             ReadResults)
+from cpg_drake.studies.sweep.runner import DefaultOutDir, RunSweep
+from cpg_drake.studies.sweep.spec import (LoadSweep, ParseSweep, RunId,
+                                          ShippedSweepsDir)
 
 SEED_RAISES = 7
 SEED_CRASHES = 13
 SEED_HANGS = 99
+SEED_SEGFAULTS = 11
 _CALLS = []
 
 
@@ -35,6 +44,8 @@ def _FakeRun(scenario_yaml, run_dir, name):
     _CALLS.append((seed, speed))
     if seed == SEED_CRASHES:
         os._exit(1)  # the worker process dies
+    if seed == SEED_SEGFAULTS:
+        os.kill(os.getpid(), signal.SIGSEGV)  # as a crash in C++ would
     if seed == SEED_RAISES:
         raise RuntimeError("deliberate failure")
     if seed == SEED_HANGS:
@@ -273,11 +284,17 @@ def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
                      progress=False)
     assert _CALLS == [] and len(_Lines(tmp_path / "results.jsonl")) == 6
     assert [r["run_id"] for r in again] == [r["run_id"] for r in results]
+    results_file = tmp_path / "results.jsonl"
+    assert capsys.readouterr().err == (
+        f"resuming: 6 of 6 runs already in {results_file}; nothing to "
+        f"run\n")
 
     RunSweep(sweep, tmp_path, workers=0, run_fn=_FakeRun, progress=False,
              retry_failed=True)
     assert sorted(_CALLS) == [(SEED_RAISES, 0.3), (SEED_RAISES, 0.5)]
     assert len(_Lines(tmp_path / "results.jsonl")) == 8
+    assert f"resuming: 4 of 6 runs already in {results_file}; 2 failed or " \
+           f"crashed runs run again\n" in capsys.readouterr().err
 
     # A bigger sweep in the same directory runs only the new points.
     _CALLS.clear()
@@ -285,6 +302,54 @@ def test_resume_skips_done_runs_and_retries_failed_on_request(tmp_path,
                      "terrain.seed": [0, 1, SEED_RAISES]})
     RunSweep(bigger, tmp_path, workers=0, run_fn=_FakeRun, progress=False)
     assert sorted(_CALLS) == [(0, 0.4), (1, 0.4), (SEED_RAISES, 0.4)]
+    assert f"resuming: 6 of 9 runs already in {results_file}\n" in \
+        capsys.readouterr().err
+
+
+def test_a_fresh_sweep_says_nothing_about_resuming(tmp_path, capsys):
+    RunSweep(_Sweep({"terrain.seed": [0, 2]}), tmp_path, workers=0,
+             run_fn=_FakeRun, progress=False)
+    assert "resuming" not in capsys.readouterr().err
+
+
+def test_sweeps_with_other_overrides_do_not_mix(tmp_path, capsys):
+    fields = {"speed_mps": [0.3, 0.5], "terrain.seed": [0, 1]}
+    short = _Sweep(fields, overrides={"duration_s": 0.3})
+    longer = _Sweep(fields, overrides={"duration_s": 0.4})
+    # Other overrides, other scenarios: other run ids.
+    assert not {r.run_id for r in short.Runs()} & \
+        {r.run_id for r in longer.Runs()}
+    # Into one directory: the second runs everything anew, and its summary
+    # counts its own runs only (the file holds both).
+    RunSweep(short, tmp_path, workers=0, run_fn=_FakeRun, progress=False)
+    _CALLS.clear()
+    results = RunSweep(longer, tmp_path, workers=0, run_fn=_FakeRun,
+                       progress=False)
+    assert len(_CALLS) == 4 and len(results) == 4
+    assert "resuming" not in capsys.readouterr().err
+    assert len(_Lines(tmp_path / "results.jsonl")) == 8
+    assert {yaml.safe_load(r["scenario_yaml"])["duration_s"]
+            for r in results} == {0.4}
+    summary = (tmp_path / "summary.md").read_text()
+    assert "runs recorded: 4 of 4\n" in summary
+    assert '* overrides: `{"duration_s": 0.4}`' in summary
+    stats = json.loads((tmp_path / "summary.json").read_text())
+    assert stats["runs_recorded"] == 4
+    assert sum(t["runs"] for t in stats["per_field"]["speed_mps"].values()) \
+        == 4
+    # A summary from the file, limited to one sweep's runs.
+    out = tmp_path / "short"
+    stats = SummarizeSweep(ReadResults(tmp_path / "results.jsonl"), out,
+                           short, run_ids=[r.run_id for r in short.Runs()])
+    assert stats["runs_recorded"] == 4 and stats["runs_pending"] == 0
+    # And by default, the command line keeps them in separate directories.
+    assert DefaultOutDir("test") == DefaultOutDir("test", {}) == \
+        Path("out/sweeps/test")
+    a = DefaultOutDir("test", {"duration_s": 0.3})
+    b = DefaultOutDir("test", {"duration_s": 0.4})
+    assert a != b and a.parent == b.parent == Path("out/sweeps")
+    assert a.name.startswith("test-") and a == DefaultOutDir(
+        "test", {"duration_s": 0.3})
 
 
 def test_results_file_tolerates_a_truncated_last_line(tmp_path):
@@ -314,47 +379,72 @@ def test_results_file_tolerates_a_truncated_last_line(tmp_path):
 # The local process pool: failures, crashes and timeouts are isolated.
 
 def test_local_pool_records_failures_crashes_and_timeouts(tmp_path):
-    sweep = _Sweep({"terrain.seed": [0, SEED_CRASHES, 2, SEED_RAISES, SEED_HANGS, 4,
-                             6]}, timeout_s=3.0)
+    sweep = _Sweep({"terrain.seed": [0, SEED_CRASHES, 2, SEED_RAISES,
+                                     SEED_HANGS, 4, SEED_SEGFAULTS, 6]},
+                   timeout_s=3.0)
     start = time.perf_counter()
     results = RunSweep(sweep, tmp_path, workers=2, run_fn=_FakeRun,
                        progress=False)
     assert time.perf_counter() - start < 30
     by_seed = {r["point"]["terrain.seed"]: r for r in results}
-    assert len(by_seed) == 7
+    assert len(by_seed) == 8
     crashed = by_seed[SEED_CRASHES]
     assert crashed["status"] == "crashed" and not crashed["success"]
     assert "exit code 1" in crashed["error"]
+    assert crashed["pid"] != os.getpid() and crashed["wall_time_s"] < 2.0
+    segfault = by_seed[SEED_SEGFAULTS]
+    assert segfault["status"] == "crashed"
+    assert "killed by SIGSEGV" in segfault["error"]
     assert by_seed[SEED_RAISES]["status"] == "failed"
     assert "deliberate failure" in by_seed[SEED_RAISES]["error"]
     hung = by_seed[SEED_HANGS]
-    assert hung["status"] == "crashed" and "timed out" in hung["error"]
+    assert hung["status"] == "crashed"
+    assert hung["error"] == "timed out after 3 s (the worker was killed)"
+    assert 3.0 <= hung["wall_time_s"] < 10.0
     for seed in (0, 2, 4, 6):
         assert by_seed[seed]["status"] == "ok" and by_seed[seed]["success"]
         assert by_seed[seed]["backend"] == "local"
         assert by_seed[seed]["pid"] != os.getpid()
-    assert len(_Lines(tmp_path / "results.jsonl")) == 7
-    assert (tmp_path / "workers.log").exists()
+    assert len(_Lines(tmp_path / "results.jsonl")) == 8
+    # The workers' output, and which run each had.
+    log = (tmp_path / "workers.log").read_text()
+    assert f"worker pid {crashed['pid']}: test[1] ({crashed['run_id']})" \
+        in log
     summary = (tmp_path / "summary.md").read_text()
-    assert "crashed (worker died or timed out): 2" in summary
+    assert "crashed (worker died or timed out): 3" in summary
     assert "failed (exception): 1" in summary
 
 
-def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch):
-    import cpg_drake.studies.sweep.runner as sweep_module
-
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_worker_that_cannot_start_stops_the_sweep(tmp_path, monkeypatch,
+                                                    workers):
     # As when a script calls RunSweep without the __main__ guard, or the
     # workers' environment is broken: not the runs' fault, so stop.
-    monkeypatch.setattr(sweep_module, "_WorkerMain", _DieAtStart)
+    monkeypatch.setattr(backends, "_WorkerInit", _DieAtStart)
+    start = time.perf_counter()
     with pytest.raises(WorkerStartError, match="failed to start .*exit code "
                                                "3"):
-        RunSweep(_Sweep({"terrain.seed": [0, 2]}), tmp_path, workers=1,
-                 run_fn=_FakeRun, progress=False)
+        RunSweep(_Sweep({"terrain.seed": [0, 2, 4]}), tmp_path,
+                 workers=workers, run_fn=_FakeRun, progress=False)
+    assert time.perf_counter() - start < 30
     assert not (tmp_path / "results.jsonl").exists()
 
 
-def _DieAtStart(conn, log_path):
+def test_an_initializer_that_raises_stops_the_sweep(tmp_path, monkeypatch):
+    monkeypatch.setattr(backends, "_WorkerInit", _RaiseAtStart)
+    with pytest.raises(WorkerStartError, match="exit code 1"):
+        RunSweep(_Sweep({"terrain.seed": [0]}), tmp_path, workers=1,
+                 run_fn=_FakeRun, progress=False)
+    # pebble logs the initializer's traceback (here, before any redirect).
+    assert not (tmp_path / "results.jsonl").exists()
+
+
+def _DieAtStart(log_path):
     os._exit(3)
+
+
+def _RaiseAtStart(log_path):
+    raise ImportError("no module named 'broken_dependency'")
 
 
 # ---------------------------------------------------------------------------
@@ -406,21 +496,23 @@ def test_summary_and_heat_maps(tmp_path):
 # ---------------------------------------------------------------------------
 # Real runs and the command line.
 
-def _Cli(argv):
-    parser = argparse.ArgumentParser(prog="cpg-drake")
-    sub = parser.add_subparsers(dest="command", required=True)
-    AddSweepParser(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
 def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
     sweep_file = str(ShippedSweepsDir() / "example_flat.yaml")
-    assert _Cli(["sweep", sweep_file, "--dry-run"]) == 0
-    assert "example_flat: 4 runs, all valid" in capsys.readouterr().out
+    assert Cli(["sweep", sweep_file, "--dry-run"]) == 0
+    assert "example_flat: 4 runs, all valid; output: " \
+           f"{Path('out/sweeps/example_flat')}\n" in capsys.readouterr().out
+    # With --overrides, the default output directory is another one.
+    outs = set()
+    for overrides in ("{duration_s: 0.3}", "{duration_s: 0.4}"):
+        assert Cli(["sweep", sweep_file, "--dry-run", "--overrides",
+                    overrides]) == 0
+        outs.add(capsys.readouterr().out.splitlines()[0].split(
+            "output: ")[1])
+    assert len(outs) == 2 and all(o.startswith(
+        str(Path("out/sweeps/example_flat-"))) for o in outs)
     out = tmp_path / "flat"
-    code = _Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
-                 "--overrides", "{duration_s: 0.3}", "--no-progress"])
+    code = Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
+                "--overrides", "{duration_s: 0.3}", "--no-progress"])
     printed = capsys.readouterr()
     assert code == 0, printed
     assert "4/4 completed runs succeeded" in printed.out
@@ -435,14 +527,16 @@ def test_real_runs_on_the_local_pool_through_the_cli(tmp_path, capsys):
     assert {r["point"]["cpg.gait"] for r in records} == {"trot", "walk"}
     assert (out / "heatmap.png").exists() and (out / "summary.md").exists()
     # Rerunning finds everything done.
-    assert _Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
-                 "--overrides", "{duration_s: 0.3}", "--no-progress"]) == 0
+    assert Cli(["sweep", sweep_file, "--workers", "2", "--out", str(out),
+                "--overrides", "{duration_s: 0.3}", "--no-progress"]) == 0
     assert len(_Lines(out / "results.jsonl")) == 4
-    assert _Cli(["sweep", sweep_file, "--out", str(out), "--summary-only",
-                 "--overrides", "{duration_s: 0.3}"]) == 0
-    with pytest.raises(ValueError, match="--overrides must be a YAML "
-                                         "mapping"):
-        _Cli(["sweep", sweep_file, "--overrides", "[1]"])
+    assert f"resuming: 4 of 4 runs already in {out / 'results.jsonl'}" in \
+        capsys.readouterr().err
+    assert Cli(["sweep", sweep_file, "--out", str(out), "--summary-only",
+                "--overrides", "{duration_s: 0.3}"]) == 0
+    assert f"wrote {out / 'summary.md'} (4 runs)" in capsys.readouterr().out
+    assert Cli(["sweep", sweep_file, "--overrides", "[1]"]) == 2
+    assert "--overrides must be a YAML mapping" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------------
@@ -494,6 +588,28 @@ def _InterruptAtSeed5(scenario_yaml, run_dir, name):
     return _FakeRun(scenario_yaml, run_dir, name)
 
 
+def test_interrupting_the_local_pool_keeps_finished_runs(tmp_path):
+    sweep = _Sweep({"terrain.seed": [0, 2, SEED_HANGS, 4]})
+    # ^C while a run hangs (no timeout_s): the sweep stops at once.
+    timer = threading.Timer(4.0, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            RunSweep(sweep, tmp_path, workers=2, run_fn=_FakeRun,
+                     progress=False)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - start < 20
+    seeds = sorted(json.loads(line)["point"]["terrain.seed"]
+                   for line in _Lines(tmp_path / "results.jsonl"))
+    assert seeds == [0, 2, 4]
+    assert "runs recorded: 3 of 4 (1 not run yet)" in \
+        (tmp_path / "summary.md").read_text()
+    assert not [p for p in multiprocessing.active_children()
+                if p.name == "pebble_pool_worker"]
+
+
 def test_an_interrupted_sweep_keeps_finished_runs_and_resumes(tmp_path):
     _CALLS.clear()
     sweep = _Sweep({"terrain.seed": [0, 2, 5, 4, 6]})
@@ -509,3 +625,40 @@ def test_an_interrupted_sweep_keeps_finished_runs_and_resumes(tmp_path):
                        progress=False)
     assert [seed for seed, _ in _CALLS] == [5, 4, 6]
     assert [r["point"]["terrain.seed"] for r in results] == [0, 2, 5, 4, 6]
+
+
+# ---------------------------------------------------------------------------
+# The package's layout.
+
+def test_the_sweep_modules_import_downward():
+    import ast
+
+    import cpg_drake
+    root = Path(cpg_drake.__file__).parent
+
+    def Imports(path):
+        names = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names.add(node.module)
+                names.update(f"{node.module}.{a.name}" for a in node.names)
+            elif isinstance(node, ast.Import):
+                names.update(a.name for a in node.names)
+        return names
+
+    # spec <- results <- backends <- runner; report may use spec, results.
+    allowed = {"spec": set(), "results": {"spec"},
+               "backends": {"spec", "results"}, "report": {"spec", "results"},
+               "runner": {"spec", "results", "backends", "report"}}
+    prefix = "cpg_drake.studies.sweep."
+    for name, ok in allowed.items():
+        used = {m[len(prefix):].split(".")[0]
+                for m in Imports(root / "studies" / "sweep" / f"{name}.py")
+                if m.startswith(prefix)}
+        assert used <= ok, (name, used - ok)
+    assert (root / "studies" / "sweep" / "__init__.py").read_text().count(
+        "\n") == 1                       # a docstring, no re-exports
+    for layer in ("simulation", "control", "cpg", "robot", "viz"):
+        for path in (root / layer).rglob("*.py"):
+            assert not [m for m in Imports(path)
+                        if m.startswith("cpg_drake.studies")], path
