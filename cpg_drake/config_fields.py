@@ -72,6 +72,7 @@ def RequireChoice(value, field: str, choices) -> None:
 
 
 def ChoicesText(choices) -> str:
+    """"one of 'a', 'b'"."""
     return "one of " + ", ".join(repr(c) for c in choices)
 
 

@@ -8,8 +8,8 @@ import cpg_drake
 
 
 def _Public():
-    for info in pkgutil.iter_modules(cpg_drake.__path__):
-        module = importlib.import_module(f"cpg_drake.{info.name}")
+    for info in pkgutil.walk_packages(cpg_drake.__path__, "cpg_drake."):
+        module = importlib.import_module(info.name)
         yield module.__name__, module
         for name, obj in vars(module).items():
             if name.startswith("_") or \
@@ -25,6 +25,13 @@ def _Public():
                         continue
                     yield f"{module.__name__}.{name}.{method_name}", \
                         getattr(obj, method_name)
+
+
+def test_every_subpackage_is_walked():
+    names = {name for name, _ in _Public()}
+    assert {"cpg_drake.cpg.unit.CpgUnit",
+            "cpg_drake.control.cpg_commander.CpgCommander",
+            "cpg_drake.studies.sweep.runner.RunSweep"} <= names
 
 
 def test_everything_public_is_documented():

@@ -157,7 +157,8 @@ def test_same_scenario_gives_identical_metrics():
     text = "{duration_s: 1.0, terrain: {kind: rock_bars, seed: 3}}"
     a = RunScenario(LoadScenario(scenario_text=text)).metrics
     b = RunScenario(LoadScenario(scenario_text=text)).metrics
-    timing = {"wall_time_s", "sim_wall_time_s", "realtime_factor"}
+    timing = {"wall_time_s", "sim_wall_time_s", "realtime_factor",
+              "build_time_s"}
     assert {k: v for k, v in a.items() if k not in timing} == \
         {k: v for k, v in b.items() if k not in timing}
     assert a["terrain_seed"] == 3

@@ -18,11 +18,17 @@ SceneGraph's broadphase (FCL's AABB tree cannot take the half space's
 infinite bounding box; compare drake issue #19263). Welded geometry lives
 in the dynamic tree, which never holds the half space; Drake filters its
 collisions with the world.
+
+Registering the half space makes Drake log "Rigid (non-deformable) half
+spaces are not currently supported for deformable contact" once per plant.
+No model here is deformable, so that one message is filtered from Drake's
+Python logger (``_HalfSpaceWarningFilter``); every other message stays.
 """
 
 # No `from __future__ import annotations`: pydrake's yaml_load_typed reads
 # the dataclass field types, which must then be real types, not strings.
 import dataclasses
+import logging
 import math
 
 import numpy as np
@@ -36,6 +42,20 @@ from cpg_drake.config_fields import (Field, Join, RequireNumber,
                                      ValidateFields)
 
 TERRAIN_KINDS = ("flat", "slope", "rock_bars")
+
+
+class _HalfSpaceWarningFilter(logging.Filter):
+    """Drops Drake's warning about half spaces and deformable contact."""
+
+    def filter(self, record) -> bool:
+        return "half spaces are not currently supported for deformable" \
+            not in record.getMessage()
+
+
+_DRAKE_LOGGER = logging.getLogger("drake")
+if not any(isinstance(f, _HalfSpaceWarningFilter)
+           for f in _DRAKE_LOGGER.filters):
+    _DRAKE_LOGGER.addFilter(_HalfSpaceWarningFilter())
 
 
 @dataclasses.dataclass

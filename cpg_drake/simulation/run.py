@@ -53,6 +53,7 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
         if built.visualizer is not None and html:
             built.visualizer.StartRecording()
         simulator.Initialize()
+        metrics["build_time_s"] = time.perf_counter() - wall_start
         sim_start = time.perf_counter()
         status = simulator.AdvanceTo(scenario.duration_s)
         metrics["sim_wall_time_s"] = time.perf_counter() - sim_start

@@ -466,26 +466,41 @@ def _GifDelaysMs(n, fps):
 
 
 def _WriteGif(tmp, frames, fps, colors):
+    """One palette for the whole GIF, from a sample of its frames: the
+    colors stay put from frame to frame (no flicker) and the frames differ
+    only where the scene moves, which GIF compresses well."""
     from PIL import Image
-    images = []
-    for _, frame in frames:
-        images.append(Image.fromarray(frame).quantize(
-            colors=colors, method=Image.Quantize.MEDIANCUT,
-            dither=Image.Dither.NONE))
-    if not images:
+    rgb = [Image.fromarray(frame) for _, frame in frames]
+    if not rgb:
         return 0
+    sample = rgb[::max(1, len(rgb) // 8)][:8]
+    strip = Image.new("RGB", (sample[0].width, sample[0].height * len(sample)))
+    for k, image in enumerate(sample):
+        strip.paste(image, (0, k * image.height))
+    palette = strip.quantize(colors=colors, method=Image.Quantize.FASTOCTREE,
+                             dither=Image.Dither.NONE)
+    images = [image.quantize(palette=palette, dither=Image.Dither.NONE)
+              for image in rgb]
     images[0].save(str(tmp), format="GIF", save_all=True,
                    append_images=images[1:],
                    duration=_GifDelaysMs(len(images), fps), loop=0,
-                   optimize=False, disposal=1)
+                   optimize=True, disposal=1)
     return len(images)
 
 
-def RenderVideo(scenario, logs, path, fps: float = 30, width: int = 640,
-                height: int = 480, camera: CameraConfig | None = None,
+# A GIF has no inter-frame compression beyond unchanged pixels: smaller
+# frames, fewer of them and a small palette keep it to a few MB (MP4 is the
+# format for full size).
+GIF_DEFAULTS = {"fps": 15.0, "width": 400, "height": 300, "colors": 64}
+MP4_DEFAULTS = {"fps": 30.0, "width": 640, "height": 480}
+
+
+def RenderVideo(scenario, logs, path, fps: float | None = None,
+                width: int | None = None, height: int | None = None,
+                camera: CameraConfig | None = None,
                 start_s: float | None = None, end_s: float | None = None,
                 overlay: bool = True, title: str | None = None,
-                quality: float = 7.0, gif_colors: int = 128,
+                quality: float = 7.0, gif_colors: int | None = None,
                 progress=None) -> dict:
     """Renders the logged run of ``scenario`` to ``path`` (.mp4 or .gif).
 
@@ -496,14 +511,16 @@ def RenderVideo(scenario, logs, path, fps: float = 30, width: int = 640,
         path: Output file; the extension picks the format (MP4 via
             imageio-ffmpeg, libx264, yuv420p; GIF via Pillow). Written
             atomically (temporary file in the same directory, renamed).
-        fps: Frames per second; frames are resampled from the log times.
-        width, height: Image size (even for MP4, which yuv420p needs).
+        fps: Frames per second; frames are resampled from the log times
+            (default 30 for MP4, 15 for GIF).
+        width, height: Image size (even for MP4, which yuv420p needs;
+            default 640 × 480 for MP4, 400 × 300 for GIF).
         camera: CameraConfig; default CameraConfig().
         start_s, end_s: Render only this time window of the log.
         overlay: Draw the caption and the time in the top-left corner.
         title: Caption; default the scenario's description.
         quality: imageio's MP4 quality (0-10).
-        gif_colors: Palette size of each GIF frame (2-256).
+        gif_colors: Size of the GIF's palette (2-256, default 64).
         progress: Optional callable(done, total) after each frame.
 
     Returns:
@@ -518,6 +535,11 @@ def RenderVideo(scenario, logs, path, fps: float = 30, width: int = 640,
     wall = time.perf_counter()
     path = Path(path)
     fmt = VideoFormat(path)
+    defaults = GIF_DEFAULTS if fmt == "gif" else MP4_DEFAULTS
+    fps = defaults["fps"] if fps is None else fps
+    width = defaults["width"] if width is None else width
+    height = defaults["height"] if height is None else height
+    gif_colors = GIF_DEFAULTS["colors"] if gif_colors is None else gif_colors
     _CheckSize(width, height, fps)
     if fmt == "mp4" and (width % 2 or height % 2):
         raise ValueError(f"an MP4 (yuv420p) needs even width and height, "
