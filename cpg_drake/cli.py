@@ -129,13 +129,44 @@ def _LoadScenarioArgs(args):
     return name or "default", scenario
 
 
-def _MakeMeshcat():
+def DefaultRunDir(name: str, scenario_text: str | None,
+                  duration: float | None = None) -> Path:
+    """out/<name>, or out/<name>-<8 hex digits> when the command line
+    changes the scenario (--scenario-text, --duration), so that a run with
+    overrides never replaces the plain run of the same name."""
+    import hashlib
+    changes = ""
+    if scenario_text and scenario_text.strip() not in ("", "{}"):
+        changes += scenario_text.strip()
+    if duration is not None:
+        changes += f"\nduration_s: {duration!r}"
+    if not changes:
+        return Path("out") / name
+    digest = hashlib.sha256(changes.encode()).hexdigest()[:8]
+    return Path("out") / f"{name}-{digest}"
+
+
+def _CheckOutDir(out: Path, name: str, scenario, force: bool) -> None:
+    """Refuses to write over another scenario's run (unless --force)."""
+    from cpg_drake.simulation.scenarios import DumpScenario
+    old = out / "scenario.yaml"
+    if force or not old.exists():
+        return
+    if old.read_text() != DumpScenario(scenario):
+        raise CliError(f"{out} holds the output of another scenario (its "
+                       f"scenario.yaml differs from {name!r} as given); use "
+                       f"--out DIR for a new directory or --force to "
+                       f"overwrite it")
+
+
+def _MakeMeshcat(announce: bool = True):
     """Meshcat on localhost only (never on all interfaces)."""
     from pydrake.geometry import Meshcat, MeshcatParams
     params = MeshcatParams()
     params.host = "localhost"
     meshcat = Meshcat(params)
-    print(f"meshcat: {meshcat.web_url()}")
+    if announce:
+        print(f"meshcat: {meshcat.web_url()}")
     return meshcat
 
 
@@ -143,39 +174,88 @@ def _Run(args) -> int:
     from cpg_drake.simulation.run import RunScenario
 
     name, scenario = _LoadScenarioArgs(args)
-    out = Path(args.out or f"out/{name}")
-    meshcat = _MakeMeshcat() if (args.meshcat or args.html) else None
+    out = Path(args.out) if args.out else DefaultRunDir(
+        name, args.scenario_text, args.duration)
+    _CheckOutDir(out, name, scenario, args.force)
+    # --html alone records for the replay without announcing a live view.
+    meshcat = (_MakeMeshcat(announce=args.meshcat)
+               if (args.meshcat or args.html) else None)
     result = RunScenario(scenario, out, name, meshcat=meshcat,
                          html=args.html)
     m = result.metrics
     if args.video and result.logs is not None and result.logs["t"].size > 1:
+        from tqdm import tqdm
+
         from cpg_drake.io import WriteJsonAtomic
         from cpg_drake.viz.video import RenderVideo
-        video = RenderVideo(scenario, result.logs, args.video,
-                            fps=args.video_fps)
+        bar = tqdm(desc="rendering", unit="frame", file=sys.stderr,
+                   disable=args.no_progress, dynamic_ncols=True)
+
+        def Progress(done, total):
+            bar.total = total
+            bar.update(done - bar.n)
+        try:
+            video = RenderVideo(scenario, result.logs, args.video,
+                                fps=args.video_fps, progress=Progress)
+        finally:
+            bar.close()
         m["video"] = {k: v for k, v in video.items()
                       if isinstance(v, (int, float, str))}
+        m["files"] = m.get("files", []) + [video["path"]]
         WriteJsonAtomic(out / "metrics.json", m)
-        print(f"  video: {args.video} ({video['frames']} frames, "
-              f"{video['file_size_bytes'] / 1e6:.1f} MB)")
     status = "success" if m["success"] else f"FAILED ({m['failure_reason']})"
     print(f"{name}: {status}")
+    if m.get("not_judged"):
+        print(f"  not judged in {m['sim_time_s']:.1f} s: "
+              f"{', '.join(m['not_judged'])}")
+    build = m.get("build_time_s", 0.0)
+    simulate = m.get("sim_wall_time_s", 0.0)
+    print(f"  built in {build:.1f} s; {m['sim_time_s']:.1f} s simulated in "
+          f"{simulate:.1f} s ({m['realtime_factor']:.2f}x real time)")
     if m.get("max_abs_roll_deg") is not None:
-        print(f"  {m['sim_time_s']:.1f} s simulated in {m['wall_time_s']:.1f}"
-              f" s ({m['realtime_factor']:.2f}x real time); distance "
-              f"{m['distance_m']:.2f} m, mean speed {m['mean_speed_mps']:.3f}"
-              f" m/s (commanded {m['commanded_speed_mps']}), lateral drift "
+        print(f"  distance {m['distance_m']:.2f} m of "
+              f"{m.get('commanded_distance_m', 0.0):.2f} m commanded, mean "
+              f"speed {m['mean_speed_mps']:.3f} m/s (commanded "
+              f"{m['commanded_speed_mps']}), lateral drift "
               f"{m['lateral_drift_m']:.2f} m, max |roll| "
               f"{m['max_abs_roll_deg']:.1f} deg, max |pitch| "
               f"{m['max_abs_pitch_deg']:.1f} deg")
-    print(f"  wrote {out}/metrics.json")
+    for path in m.get("files", [str(out / "metrics.json")]):
+        print(f"  wrote {path}")
+    if "video" in m:
+        print(f"  video: {m['video']['frames']} frames at "
+              f"{m['video']['fps']:g} fps, {m['video']['width']}x"
+              f"{m['video']['height']}, "
+              f"{m['video']['file_size_bytes'] / 1e6:.1f} MB")
     return 0 if m["success"] else EXIT_RUN_FAILED
 
 
 def _Scenarios(args) -> int:
-    from cpg_drake.simulation.scenarios import (DefaultScenariosFile, LoadScenario,
-                                     ScenarioNames)
+    from cpg_drake.simulation.scenarios import (DefaultScenariosFile,
+                                                LoadScenario, Scenario,
+                                                ScenarioNames)
+    if args.fields is not None:
+        from cpg_drake.simulation.schema import (FormatReference,
+                                                 FormatReferenceText,
+                                                 ReferenceRows)
+        rows = ReferenceRows(Scenario)
+        prefix = args.fields
+        if prefix:
+            rows = [r for r in rows if r.path == prefix or
+                    r.path.startswith(prefix + ".") or
+                    r.path.startswith(prefix + "[")]
+            if not rows:
+                tops = sorted({r.path.split(".")[0].split("[")[0]
+                               for r in ReferenceRows(Scenario)})
+                raise CliError(f"no scenario field starts with {prefix!r}; "
+                               f"the top-level fields are {tops}")
+        print(FormatReference(rows, title=not prefix) if args.markdown
+              else FormatReferenceText(rows), end="")
+        return 0
     path = args.scenario_file or DefaultScenariosFile()
+    print(f"{'default':18s} (no --scenario) the defaults: "
+          f"{Scenario().cpg.gait} on flat ground at {Scenario().speed_mps} "
+          f"m/s for {Scenario().duration_s:g} s")
     for name in ScenarioNames(path):
         scenario = LoadScenario(path, name)
         print(f"{name:18s} {scenario.description}")
@@ -226,6 +306,7 @@ def _Sweep(args) -> int:
     from cpg_drake.studies.sweep.report import SUMMARY_FILE, SummarizeSweep
     from cpg_drake.studies.sweep.results import (RESULTS_FILE, STATUS_OK,
                                                  ReadResults)
+    from cpg_drake.studies.sweep.backends import WorkerStartError
     from cpg_drake.studies.sweep.runner import DefaultOutDir, RunSweep
     from cpg_drake.studies.sweep.spec import FormatPoint, LoadSweep
 
@@ -266,6 +347,9 @@ def _Sweep(args) -> int:
                            scheduler=args.scheduler,
                            progress=not args.no_progress,
                            retry_failed=args.retry_failed)
+    except WorkerStartError as e:
+        print(f"cpg-drake sweep: error: {e}", file=sys.stderr)
+        return EXIT_RUN_FAILED
     except KeyboardInterrupt:
         recorded = len(ReadResults(out / RESULTS_FILE))
         print(f"cpg-drake sweep: interrupted; {recorded} records in "
@@ -326,12 +410,19 @@ def _AddSweepParser(sub) -> None:
 
 
 def _AddScenarioArgs(p):
-    p.add_argument("--scenario", help="a named scenario (cpg-drake "
-                                      "scenarios lists them)")
-    p.add_argument("--scenario-file", help="a YAML file of named scenarios")
-    p.add_argument("--scenario-name", help="the scenario in --scenario-file")
-    p.add_argument("--scenario-text", help="YAML applied on top, e.g. "
-                                           "'{speed_mps: 0.8}'")
+    p.add_argument("--scenario", metavar="NAME",
+                   help="a named scenario of models/scenarios.yaml "
+                        "(cpg-drake scenarios lists them; default: the "
+                        "defaults, 'default')")
+    p.add_argument("--scenario-file", metavar="FILE",
+                   help="a YAML file of named scenarios (with "
+                        "--scenario-name; default models/scenarios.yaml)")
+    p.add_argument("--scenario-name", metavar="NAME",
+                   help="the scenario in --scenario-file")
+    p.add_argument("--scenario-text", metavar="YAML",
+                   help="YAML applied on top, e.g. '{speed_mps: 0.8}' "
+                        "(cpg-drake scenarios --fields lists the fields; "
+                        "default: none)")
 
 
 def MakeParser() -> argparse.ArgumentParser:
@@ -342,66 +433,148 @@ def MakeParser() -> argparse.ArgumentParser:
                     "Drake.")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("run", help="simulate a scenario")
+    p = sub.add_parser(
+        "run", help="simulate a scenario",
+        description="Simulates a scenario (the defaults: a trot on flat "
+                    "ground at 1 m/s for 10 s) and writes metrics.json, "
+                    "rpy.png, logs.npz and the resolved scenario.yaml.")
     _AddScenarioArgs(p)
-    p.add_argument("--duration", type=float, help="override duration_s")
-    p.add_argument("--out", help="output directory (default out/<name>)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="override duration_s, in s, > 0 (default: the "
+                        "scenario's)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/<scenario>, or "
+                        "out/<scenario>-<hash> with --scenario-text or "
+                        "--duration)")
+    p.add_argument("--force", action="store_true",
+                   help="write into --out even if it holds another "
+                        "scenario's run (default: refuse)")
     p.add_argument("--meshcat", action="store_true",
-                   help="show the run in Meshcat (localhost)")
+                   help="show the run live in Meshcat, on localhost only "
+                        "(default: off)")
     p.add_argument("--html", action="store_true",
-                   help="save a standalone Meshcat replay, replay.html")
+                   help="save a standalone Meshcat replay, replay.html "
+                        "(default: off)")
     p.add_argument("--video", metavar="FILE",
                    help="render the run offscreen (camera following the "
-                        "robot) to FILE.mp4 or FILE.gif")
-    p.add_argument("--video-fps", type=float, default=30.0)
+                        "robot) to FILE.mp4 (default format; 640x480, 30 "
+                        "fps) or FILE.gif (400x300, 15 fps) (default: no "
+                        "video)")
+    p.add_argument("--video-fps", type=float, metavar="FPS",
+                   help="frames per second of the video, in (0, 120], at "
+                        "most 50 for a GIF (default 30 for MP4, 15 for GIF)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar while rendering the video "
+                        "(default: a tqdm bar on stderr)")
     p.set_defaults(func=_Run)
 
-    p = sub.add_parser("bench", help="time the controller against the "
-                                     "physics floor")
-    p.add_argument("--scenario", default="rock_bars")
-    p.add_argument("--duration", type=float, default=4.0)
-    p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--out", help="write the figures as JSON here")
+    p = sub.add_parser(
+        "bench", help="time the controller against the physics floor",
+        description="Times the closed-loop diagram, the plant replaying its "
+                    "commands (the floor) and the CPG units alone; repeats "
+                    "interleaved, medians reported.")
+    p.add_argument("--scenario", default="rock_bars", metavar="NAME",
+                   help="a named scenario (default rock_bars)")
+    p.add_argument("--duration", type=float, default=4.0, metavar="S",
+                   help="simulated time of each run, in s, > 0 (default 4)")
+    p.add_argument("--repeats", type=int, default=3, metavar="N",
+                   help="interleaved repeats, >= 1 (default 3)")
+    p.add_argument("--out", metavar="FILE",
+                   help="write the figures as JSON here (default: print "
+                        "only)")
     p.set_defaults(func=_Bench)
 
-    p = sub.add_parser("ablation", help="the paper's trials with each "
-                                        "reflex on and off")
-    p.add_argument("--trials", nargs="+",
-                   default=["slope_12deg", "push_2000N", "rock_bars"])
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--out", default="out/ablation")
-    p.add_argument("--overrides", help="YAML applied to every run, e.g. "
-                                       "'{duration_s: 2}'")
-    p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser(
+        "ablation", help="the paper's trials with each reflex on and off",
+        description="Runs each trial with every combination of the three "
+                    "reflex modules (8 runs per trial) through the sweep "
+                    "machinery; writes ablation.md and ablation.json.")
+    p.add_argument("--trials", nargs="+", metavar="NAME",
+                   default=["slope_12deg", "push_2000N", "rock_bars"],
+                   help="named scenarios (default: slope_12deg push_2000N "
+                        "rock_bars)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="local worker processes, >= 0 (default: the CPUs "
+                        "this process may use)")
+    p.add_argument("--out", default="out/ablation", metavar="DIR",
+                   help="output directory (default out/ablation)")
+    p.add_argument("--overrides", metavar="YAML",
+                   help="YAML applied to every run, e.g. '{duration_s: 2}' "
+                        "(default: none)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (default: a tqdm bar on stderr)")
     p.set_defaults(func=_Ablation)
 
-    p = sub.add_parser("scenarios", help="list the named scenarios")
-    p.add_argument("--scenario-file")
+    p = sub.add_parser(
+        "scenarios", help="list the named scenarios or the scenario fields",
+        description="Lists the named scenarios (with 'default', the "
+                    "scenario without --scenario), or with --fields the "
+                    "reference of every scenario field.")
+    p.add_argument("--scenario-file", metavar="FILE",
+                   help="a YAML file of named scenarios (default "
+                        "models/scenarios.yaml)")
+    p.add_argument("--fields", nargs="?", const="", default=None,
+                   metavar="PREFIX",
+                   help="print the field reference instead: every field "
+                        "(or those under PREFIX, e.g. reflexes.rpy) with "
+                        "its type, default, unit, allowed values and "
+                        "meaning")
+    p.add_argument("--markdown", action="store_true",
+                   help="with --fields: as the Markdown table of "
+                        "docs/scenario_reference.md (default: plain text)")
     p.set_defaults(func=_Scenarios)
 
-    p = sub.add_parser("perturb", help="the §II-C perturbation experiment")
-    p.add_argument("--out", default="out/perturb",
-                   help="output directory (default: out/perturb)")
+    p = sub.add_parser(
+        "perturb", help="the §II-C perturbation experiment",
+        description="Runs a CpgUnit with the App. B knee patterns and the "
+                    "four neuron perturbations of §II-C (Fig. 3).")
+    p.add_argument("--out", default="out/perturb", metavar="DIR",
+                   help="output directory (default out/perturb)")
     p.add_argument("--network", default="trained",
-                   choices=("trained", "constructed", "appendix_b"))
+                   choices=("trained", "constructed", "appendix_b"),
+                   help="the trot network: shipped RTRL-trained, "
+                        "constructed, or the paper's App. B W (default "
+                        "trained)")
     p.add_argument("--regulation-gain", type=float, default=2.0,
-                   help="c of Eq. 5 (default 2)")
+                   metavar="C", help="c of Eq. 5, >= 0 (default 2)")
     p.add_argument("--impact-width", type=float, default=0.001,
-                   help="width of the 2000 rad/s impact pulse (s)")
+                   metavar="S",
+                   help="width of the 2000 rad/s impact pulse, in s "
+                        "(default 0.001)")
     p.set_defaults(func=_Perturb)
 
-    p = sub.add_parser("train", help="train a gait network with RTRL")
-    p.add_argument("--gait", required=True)
-    p.add_argument("--period", type=float, default=1.0)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--method", default="rk4", choices=("rk4", "euler"))
+    p = sub.add_parser(
+        "train", help="train a gait network with RTRL",
+        description="Trains the 8-neuron network of Eq. 3 for one gait by "
+                    "Real-Time Recurrent Learning (App. A) and prints its "
+                    "limit cycle and Floquet multipliers.")
+    p.add_argument("--gait", required=True,
+                   choices=("walk", "trot", "pace", "jump", "bound",
+                            "pronk"),
+                   help="the Table I gait (required)")
+    p.add_argument("--period", type=float, default=1.0, metavar="S",
+                   help="the period T it is trained at, in s, > 0 "
+                        "(default 1)")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of the random initialisation and segments "
+                        "(default 0)")
+    p.add_argument("--method", default="rk4", choices=("rk4", "euler"),
+                   help="the network map RTRL differentiates: App. A's "
+                        "Euler step or RK4 (default rk4)")
     p.add_argument("--init", default="random",
-                   choices=("random", "constructed"))
-    p.add_argument("--max-iterations", type=int, default=1500)
-    p.add_argument("--out", help="write the network JSON here")
+                   choices=("random", "constructed"),
+                   help="start from random weights or the constructed "
+                        "network (default random)")
+    p.add_argument("--max-iterations", type=int, default=1500, metavar="N",
+                   help="gradient steps at most (default 1500)")
+    p.add_argument("--out", metavar="FILE",
+                   help="write the network JSON here (default: print "
+                        "only)")
     p.set_defaults(func=_Train)
 
-    p = sub.add_parser("gaits", help="list the gaits and shipped networks")
+    p = sub.add_parser("gaits", help="list the gaits and shipped networks",
+                       description="Table I, the leg-motion design of each "
+                                   "gait and its shipped network.")
     p.set_defaults(func=_Gaits)
 
     _AddSweepParser(sub)

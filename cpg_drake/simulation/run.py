@@ -99,8 +99,10 @@ def RunScenario(scenario, out_dir=None, name: str = "", meshcat=None,
 def _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html):
     from cpg_drake.simulation.scenarios import DumpScenario
     out.mkdir(parents=True, exist_ok=True)
+    files = []
     try:
         WriteTextAtomic(out / "scenario.yaml", DumpScenario(scenario))
+        files.append(str(out / "scenario.yaml"))
     except Exception:  # never lose the metrics over the echo
         pass
     if logs is not None and logs["t"].size > 1:
@@ -108,6 +110,7 @@ def _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html):
             WriteNpzAtomic(out / "logs.npz",
                            terrain_seed=np.array(scenario.terrain.seed),
                            **logs)
+            files.append(str(out / "logs.npz"))
         if scenario.output.plot:
             from cpg_drake.viz.plotting import PlotRpy
             pose = logs["body_pose_rpy"]
@@ -123,10 +126,13 @@ def _WriteOutputs(out, scenario, metrics, logs, built, meshcat, html):
                     x=pose[0] if terrain is not None else None,
                     terrain_height=terrain)
             metrics["rpy_plot"] = str(out / "rpy.png")
+            files.append(str(out / "rpy.png"))
     if html and meshcat is not None and built is not None and \
             built.visualizer is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
         WriteTextAtomic(out / "replay.html", meshcat.StaticHtml())
         metrics["replay_html"] = str(out / "replay.html")
+        files.append(str(out / "replay.html"))
+    metrics["files"] = [str(out / "metrics.json")] + files
     WriteJsonAtomic(out / "metrics.json", metrics)
