@@ -24,7 +24,8 @@ import typing
 
 # Units read off a field name's suffix when Field() gives none.
 _UNIT_SUFFIXES = (
-    ("_rad_s", "rad/s"), ("_mps2", "m/s²"), ("_mps", "m/s"),
+    ("_rad_s", "rad/s"), ("_deg_s", "deg/s"), ("_mps2", "m/s²"),
+    ("_mps", "m/s"),
     ("_per_s", "1/s"), ("_per_m", "rad/m"), ("_deg", "deg"),
     ("_hz", "Hz"), ("_N", "N"), ("_s", "s"), ("_m", "m"),
 )

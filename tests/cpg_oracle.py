@@ -55,8 +55,9 @@ def Decode(P, t):
                 alpha=alpha, rates=rates, omega=omega)
 
 
-def EvaluateReference(P, t, z, reflex):
-    """[ẋ (8), ψ̇ (4), θ (4), θ̇ (4)] of a unit with targets P at (t, z)."""
+def EvaluateReference(P, t, z, reflex, phase_rate=None):
+    """[ẋ (8), ψ̇ (4), θ (4), θ̇ (4)] of a unit with targets P at (t, z),
+    with the reflex and the phase feedback (rad/s on ψ̇) per leg."""
     q = Decode(P, t)
     z = np.asarray(z, dtype=float)
     x, psi = z[:NUM_NEURONS], z[NUM_NEURONS:]
@@ -73,6 +74,8 @@ def EvaluateReference(P, t, z, reflex):
     Omega = q["omega"] + (0.0 if q["doffsets"] is None
                           else 2 * np.pi * q["doffsets"])
     Omega = np.broadcast_to(Omega, (NUM_LEGS,)).astype(float)
+    if phase_rate is not None:
+        Omega = Omega + np.asarray(phase_rate, dtype=float)
     # Eq. 4 (θ = a_1 x + F with κ for a_1) and its derivative.
     dev = x[:NUM_LEGS] - C[:, 0]
     theta = a[:, 0] + np.sum(a[:, 1:] * C + b[:, 1:] * S, axis=1) + \

@@ -35,7 +35,8 @@ def _Pattern(params, t):
 def test_ports():
     unit = CpgUnit(_KneeParams(), "knee")
     assert unit.get_name() == "knee"
-    assert unit.num_input_ports() == 2
+    assert unit.num_input_ports() == 3
+    assert unit.get_phase_feedback_input_port().size() == 4
     assert unit.get_reflex_input_port().get_name() == "reflex"
     assert unit.get_reflex_input_port().size() == 4
     assert unit.get_targets_input_port().get_name() == "targets"
@@ -148,6 +149,18 @@ def test_constant_pattern_outputs_a0_and_answers_reflexes():
     context2 = unit.CreateDefaultContext()
     np.testing.assert_allclose(
         unit.get_velocity_output_port().Eval(context2), v_0, atol=1e-12)
+
+
+def test_phase_feedback_moves_each_legs_oscillators():
+    params = _KneeParams()
+    unit = CpgUnit(params)
+    context = unit.CreateDefaultContext()
+    base = unit.EvalTimeDerivatives(context).CopyToVector()
+    u = np.array([1.0, -2.0, 0.0, 0.5])
+    unit.get_phase_feedback_input_port().FixValue(context, u)
+    moved = unit.EvalTimeDerivatives(context).CopyToVector()
+    np.testing.assert_allclose(moved[8:] - base[8:], u, atol=1e-12)
+    np.testing.assert_allclose(moved[:8], base[:8], atol=1e-12)
 
 
 def test_non_finite_reflex_is_rejected():
@@ -288,7 +301,8 @@ def test_compiled_kernel_matches_the_numpy_oracle(t):
         z = np.concatenate([rng.normal(size=8), rng.uniform(-7, 7, 4)])
         reflex = rng.normal(size=4)
         rates, command = np.zeros(12), np.zeros(8)
-        assert EvaluateCpgUnit(t, z, reflex, P, rates, command)
-        reference = EvaluateReference(P, t, z, reflex)
+        phase = rng.normal(size=4)
+        assert EvaluateCpgUnit(t, z, reflex, phase, P, rates, command)
+        reference = EvaluateReference(P, t, z, reflex, phase)
         np.testing.assert_allclose(np.concatenate([rates, command]),
                                    reference, rtol=1e-12, atol=1e-12)

@@ -15,11 +15,17 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from cpg_drake.control.commands import CommandEvent, CommandSource
+from cpg_drake.control.contact_phase import ContactPhaseFeedback
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              MakeCpgParams)
 from cpg_drake.control.reflex_config import ReflexConfig
+from cpg_drake.control.foot_offsets import FootOffsetReflex
+from cpg_drake.control.foot_placement import FootPlacementReflex
+from cpg_drake.control.posture import StancePostureController
 from cpg_drake.control.reflexes import (BodyBalanceReflex, CollisionReflex,
                                         ReflexSum, RpyBalanceReflex)
+from cpg_drake.control.stumble import StumbleCorrection
+from cpg_drake.control.yaw_stroke import YawStroke
 from cpg_drake.control.sensors import BodyStateSensor, FootContactSensor
 from cpg_drake.control.state_analysis import StateAnalysisObserver
 from cpg_drake.control.supervisor import (HeadingConfig, SpeedControlConfig,
@@ -202,18 +208,23 @@ class ReflexController:
     observer: StateAnalysisObserver
     reflexes: dict
     total: object
+    offset_modules: dict = dataclasses.field(default_factory=dict)
+    phase_feedback: object = None
 
 
-def AddReflexController(builder: DiagramBuilder, units: list,
+def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
                         sensors: SensorGroup, config: ReflexConfig,
                         duty_factor: float) -> ReflexController:
-    """Adds the state-analysis observer and the three reflex modules, and
-    connects their sum to every CpgUnit's ``reflex`` input.
+    """Adds the state-analysis observer, the three reflex modules of the
+    paper and the enabled foot-offset modules (posture, foot placement,
+    stumble correction, with their ``FootOffsetReflex``), and connects the
+    sum to every CpgUnit's ``reflex`` input.
 
     The observer reads the sensors as a robot would: joint angles and
     rates, body roll-pitch-yaw, body acceleration and foot contact forces,
     plus the CPG's gait phase.
     """
+    units = cpg.units
     observer = builder.AddNamedSystem(
         "state_analysis", StateAnalysisObserver(config, duty_factor))
     for name in ("joint_state", "body_pose_rpy", "body_velocity",
@@ -227,11 +238,45 @@ def AddReflexController(builder: DiagramBuilder, units: list,
         "collision": CollisionReflex(config.collision, cap),
         "body_balance": BodyBalanceReflex(config.body_balance, cap),
     }
+    offset_modules = {}
+    rate = config.rate_hz
+    if config.posture.enabled:
+        offset_modules["posture"] = StancePostureController(config.posture,
+                                                            rate)
+    if config.foot_placement.enabled:
+        offset_modules["foot_placement"] = FootPlacementReflex(
+            config.foot_placement, rate)
+    if config.stumble.enabled:
+        offset_modules["stumble"] = StumbleCorrection(config.stumble, rate)
+    if config.yaw_stroke.enabled:
+        offset_modules["yaw_stroke"] = YawStroke(
+            config.yaw_stroke, rate,
+            {g: cpg.commander.Library(g).period
+             for g in cpg.commander.gaits})
+    if offset_modules:
+        offsets = builder.AddNamedSystem("foot_offset_reflex",
+                                         FootOffsetReflex(
+                                             len(offset_modules),
+                                             1.0 / units[0]
+                                             .ReflexTimeConstant(), cap))
+        builder.Connect(observer.GetOutputPort("state_analysis"),
+                        offsets.GetInputPort("state_analysis"))
+        for n, (name, module) in enumerate(offset_modules.items()):
+            builder.AddNamedSystem(name, module)
+            builder.Connect(observer.GetOutputPort("state_analysis"),
+                            module.GetInputPort("state_analysis"))
+            builder.Connect(module.GetOutputPort("foot_offsets"),
+                            offsets.GetInputPort(f"foot_offsets_{n}"))
+            if module.HasInputPort("k_vector"):
+                builder.Connect(cpg.commander.get_k_vector_output_port(),
+                                module.GetInputPort("k_vector"))
+        reflexes["foot_offsets"] = offsets
     total = builder.AddNamedSystem("reflex_sum", ReflexSum(len(reflexes)))
     for n, (name, reflex) in enumerate(reflexes.items()):
-        builder.AddNamedSystem(f"{name}_reflex", reflex)
-        builder.Connect(observer.GetOutputPort("state_analysis"),
-                        reflex.GetInputPort("state_analysis"))
+        if name != "foot_offsets":
+            builder.AddNamedSystem(f"{name}_reflex", reflex)
+            builder.Connect(observer.GetOutputPort("state_analysis"),
+                            reflex.GetInputPort("state_analysis"))
         builder.Connect(reflex.GetOutputPort("reflex"),
                         total.get_input_port(n))
     split = builder.AddNamedSystem("reflex_per_joint_type",
@@ -240,8 +285,21 @@ def AddReflexController(builder: DiagramBuilder, units: list,
     for k, unit in enumerate(units):
         builder.Connect(split.get_output_port(k),
                         unit.get_reflex_input_port())
+    phase_feedback = None
+    if config.contact_phase.enabled:
+        phase_feedback = builder.AddNamedSystem(
+            "contact_phase", ContactPhaseFeedback(
+                config.contact_phase, rate, units[0].num_harmonics))
+        builder.Connect(observer.GetOutputPort("state_analysis"),
+                        phase_feedback.GetInputPort("state_analysis"))
+        builder.Connect(cpg.commander.get_targets_output_port(0),
+                        phase_feedback.GetInputPort("targets"))
+        for unit in units:
+            builder.Connect(phase_feedback.GetOutputPort("phase_feedback"),
+                            unit.get_phase_feedback_input_port())
     return ReflexController(observer=observer, reflexes=reflexes,
-                            total=total)
+                            total=total, offset_modules=offset_modules,
+                            phase_feedback=phase_feedback)
 
 
 def AddWalkingSupervisor(builder: DiagramBuilder, sensors: SensorGroup,

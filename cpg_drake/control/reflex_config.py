@@ -164,6 +164,173 @@ class BodyBalanceConfig:
 
 
 @dataclasses.dataclass
+class PostureConfig:
+    """Force-aware posture (beyond the paper; replaces the RPY module of
+    Eq. 6 by default): body attitude and height corrected through the
+    *stance* legs only, toward the attitude of the ground plane through the
+    feet's contact points (scaled by ``ground_following``; 0 is level with
+    gravity, as Eq. 6), with rate damping, a rate limit and an offset limit.
+    A stance foot bearing less than ``min_load_N`` is not retracted
+    further; a swinging leg's offset decays over ``swing_release_s``.
+    """
+
+    enabled: bool = Field(False, "switch the posture module on")
+    ground_following: float = Field(1.0, "share of the ground plane's "
+                                    "attitude the body takes (0: level)",
+                                    unit="", ge=0, le=1)
+    max_ground_deg: float = Field(20.0, "largest ground attitude followed",
+                                  gt=0)
+    attitude_gain: float = Field(1.0, "foot displacement per rad of "
+                                 "attitude error, as a rotation about the "
+                                 "body center", unit="", ge=0)
+    rate_gain_s: float = Field(0.08, "damping: rotation per rad/s of body "
+                               "angular velocity", ge=0)
+    height_gain: float = Field(0.5, "foot displacement per m of body "
+                               "height error", unit="", ge=0)
+    height_rate_gain_s: float = Field(0.03, "damping of the height", ge=0)
+    hip_height_m: float = Field(0.64, "body height the legs hold above the "
+                                "ground plane", gt=0)
+    min_load_N: float = Field(150.0, "a stance foot under this load is not "
+                              "retracted further", ge=0)
+    search_rate_mps: float = Field(0.0, "a stance foot under min_load_N "
+                                   "extends at this speed to find the "
+                                   "ground (0: it only holds)", ge=0)
+    max_offset_m: float = Field(0.08, "largest vertical foot offset", gt=0)
+    max_rate_mps: float = Field(0.6, "fastest change of a foot's offset",
+                                gt=0)
+    swing_release_s: float = Field(0.06, "time constant of a swinging "
+                                   "leg's offset decay", gt=0)
+
+    def Validate(self, prefix: str = "reflexes.posture") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+
+
+@dataclasses.dataclass
+class FootPlacementConfig:
+    """Foot placement (beyond the paper; generalises Eq. 8): every swinging
+    leg lands offset by the capture point of the body's velocity error,
+    gain × (v - v_stride) √(h/g) forward and gain × v_y √(h/g) sideways
+    (in the heading frame), capped at ``max_step_m``; the offset is held
+    through the stance that follows. Velocity errors under the deadbands
+    are ignored (the stride already places the feet for the commanded
+    speed).
+    """
+
+    enabled: bool = Field(False, "switch the foot placement module on")
+    gain: float = Field(1.0, "scale of the capture-point offset", unit="",
+                        ge=0)
+    forward_gain: float = Field(0.5, "scale of the fore-aft offset",
+                                unit="", ge=0)
+    com_height_m: float = Field(0.62, "h of √(h/g)", gt=0)
+    lateral_deadband_mps: float = Field(0.1, "lateral speed ignored", ge=0)
+    forward_deadband_mps: float = Field(0.2, "forward speed error ignored",
+                                        ge=0)
+    max_step_m: float = Field(0.25, "largest placement offset", gt=0)
+    max_rate_mps: float = Field(2.5, "fastest change of a swinging foot's "
+                                "offset", gt=0)
+    freeze_fraction: float = Field(0.85, "share of the swing after which "
+                                   "the target is no longer changed",
+                                   unit="", gt=0, le=1)
+    release_s: float = Field(0.3, "time constant of the decay of a stance "
+                             "foot's offset once the error is gone", gt=0)
+
+    def Validate(self, prefix: str = "reflexes.foot_placement") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+
+
+@dataclasses.dataclass
+class StumbleConfig:
+    """Stumble correction (beyond the paper; the stumbling corrective
+    reaction of cats): a swinging foot blocked by an obstacle (a contact
+    force mostly against its forward motion) is pulled back by
+    ``pull_back_m`` and lifted by ``lift_m`` for the rest of its swing, at
+    any point of the swing, then lands; the offsets are released in the
+    stance after.
+    """
+
+    enabled: bool = Field(False, "switch the stumble correction on")
+    force_threshold_N: float = Field(40.0, "contact force on a swinging "
+                                     "foot that counts as an obstacle",
+                                     gt=0)
+    min_horizontal_ratio: float = Field(0.8, "|F_horizontal| / F_z above "
+                                        "which the force counts as "
+                                        "blocking", unit="", ge=0)
+    lift_m: float = Field(0.07, "extra lift of a blocked foot", ge=0)
+    pull_back_m: float = Field(0.03, "pull-back of a blocked foot", ge=0)
+    max_rate_mps: float = Field(3.0, "fastest change of the offset", gt=0)
+    release_s: float = Field(0.05, "time constant of the release in "
+                             "stance", gt=0)
+    ignore_first_fraction: float = Field(0.05, "first share of the swing "
+                                         "not checked (lift-off)", unit="",
+                                         ge=0, lt=1)
+
+    def Validate(self, prefix: str = "reflexes.stumble") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+
+
+@dataclasses.dataclass
+class YawStrokeConfig:
+    """Turning by foot placement (beyond the paper): the stance feet rotate
+    about the body center at the turn rate the supervisor asks for (the
+    heading loop's side speed difference Δv over the foot spacing w, times
+    ``gain``), landing pre-rotated by half a stance's turn, so the body
+    turns on its planted feet instead of skidding them (differential
+    strides alone turn it at about a fifth of the kinematic rate).
+    """
+
+    enabled: bool = Field(False, "switch the yaw strokes on")
+    gain: float = Field(1.0, "share of the asked turn rate made by yaw "
+                        "strokes", unit="", ge=0)
+    foot_spacing_m: float = Field(0.44, "w, to turn Δv into a turn rate "
+                                  "Δv / w", gt=0)
+    max_turn_rate_deg_s: float = Field(60.0, "largest turn rate", gt=0)
+    max_rate_mps: float = Field(1.5, "fastest change of a swinging foot's "
+                                "offset", gt=0)
+
+    def Validate(self, prefix: str = "reflexes.yaw_stroke") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+
+
+@dataclasses.dataclass
+class ContactPhaseConfig:
+    """Contact-driven CPG phase (beyond the paper; as the sensory feedback
+    of Tekken's CPG, of Righetti and Ijspeert's, and Owaki's "tegotae"):
+    touchdown and lift-off events modulate each leg's oscillator phase
+    through the CpgUnits' ``phase_feedback`` input. A foot that lands early
+    (loaded after ``early_fraction`` of its swing) ends the swing faster; a
+    foot that has not landed when its stance begins holds the phase (for at
+    most ``max_hold_s``) until it does; and a coupling pulls the legs'
+    relative phases back to the gait's.
+    """
+
+    enabled: bool = Field(False, "switch the contact-driven phase on")
+    early_fraction: float = Field(0.6, "share of the swing after which a "
+                                  "loaded foot ends its swing early",
+                                  unit="", gt=0, lt=1)
+    advance_factor: float = Field(2.0, "extra phase rate, in units of ω, "
+                                  "while a swing ends early", unit="",
+                                  ge=0)
+    late_window: float = Field(0.3, "share of the stance within which a "
+                               "foot that has not landed holds the phase",
+                               unit="", ge=0, lt=1)
+    hold_factor: float = Field(0.8, "phase rate taken away, in units of "
+                               "ω, while a late foot holds", unit="", ge=0,
+                               le=1)
+    max_hold_s: float = Field(0.15, "longest hold of one leg per stance",
+                              ge=0)
+    coupling_per_s: float = Field(4.0, "rate at which the legs' relative "
+                                  "phases return to the gait's", ge=0)
+
+    def Validate(self, prefix: str = "reflexes.contact_phase") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+
+
+@dataclasses.dataclass
 class ReflexConfig:
     """The central controller of Figs. 4-5: observer rate and the three
     reflex modules (each can be switched off).
@@ -180,12 +347,30 @@ class ReflexConfig:
                                     "inverse", unit="m", ge=0)
     max_joint_rate_rad_s: float = Field(200.0, "cap on every module's joint "
                                         "rates", gt=0)
+    load_threshold_N: float = Field(50.0, "vertical foot force above which "
+                                    "a foot counts as loaded (in contact)",
+                                    gt=0)
     rpy: RpyBalanceConfig = Field(factory=RpyBalanceConfig,
                                   doc="RPY balance (Eq. 6)")
     collision: CollisionConfig = Field(factory=CollisionConfig,
                                        doc="collision (Eq. 7)")
     body_balance: BodyBalanceConfig = Field(factory=BodyBalanceConfig,
                                             doc="body balance (Eq. 8)")
+    posture: PostureConfig = Field(factory=PostureConfig,
+                                   doc="force-aware posture (beyond the "
+                                       "paper)")
+    foot_placement: FootPlacementConfig = Field(
+        factory=FootPlacementConfig, doc="capture-point foot placement "
+                                         "(beyond the paper)")
+    stumble: StumbleConfig = Field(factory=StumbleConfig,
+                                   doc="stumble correction (beyond the "
+                                       "paper)")
+    yaw_stroke: YawStrokeConfig = Field(factory=YawStrokeConfig,
+                                        doc="turning by stance-foot yaw "
+                                            "strokes (beyond the paper)")
+    contact_phase: ContactPhaseConfig = Field(
+        factory=ContactPhaseConfig, doc="contact-driven CPG phase (beyond "
+                                        "the paper)")
 
     def Validate(self, prefix: str = "reflexes") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""

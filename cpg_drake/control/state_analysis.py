@@ -59,6 +59,21 @@ class StateAnalysis:
         body_balance_active: The body balance module's activation.
         body_balance_offsets: Each leg's lateral step Δy_i (m, along the
             heading frame's y).
+        p_WB: Body position in W (m).
+        phase: Each leg's gait phase in [0, 1) (touchdown at 0).
+        duty_factor: The gait's stance fraction.
+        omega_B: Body angular velocity in B (rad/s).
+        v_H: Body velocity in the heading frame H (level, turned by the
+            yaw): forward, left, up (m/s).
+        p_BF: Foot positions in B, (4, 3).
+        foot_load: Vertical contact force on each foot, in W (N).
+        loaded: Feet bearing more than ``load_threshold_N``.
+        contact_W: Where each foot last bore load, in W, (4, 3).
+        contact_known: Whether each foot has borne load yet.
+        ground_rp: Roll and pitch (rad) of the ground plane through the
+            feet's last contact points, seen along the heading: the body
+            attitude that keeps it parallel to the ground.
+        ground_height: The plane's height under the body (m, in W).
     """
 
     time: float
@@ -77,12 +92,35 @@ class StateAnalysis:
     collision_force_B: np.ndarray
     body_balance_active: bool
     body_balance_offsets: np.ndarray
+    p_WB: np.ndarray
+    phase: np.ndarray
+    duty_factor: float
+    omega_B: np.ndarray
+    v_H: np.ndarray
+    p_BF: np.ndarray
+    foot_load: np.ndarray
+    loaded: np.ndarray
+    contact_W: np.ndarray
+    contact_known: np.ndarray
+    ground_rp: np.ndarray
+    ground_height: float
     # Latches carried between ticks.
     collision_until: np.ndarray
     body_balance_sign: float
     body_balance_start: float
     body_balance_release_start: float
     body_balance_release_from: np.ndarray
+
+    @property
+    def swing_fraction(self) -> np.ndarray:
+        """How far each leg is through its swing, in [0, 1) (0 in stance)."""
+        return np.where(self.in_swing, (self.phase - self.duty_factor) /
+                        (1.0 - self.duty_factor), 0.0)
+
+    @property
+    def stance_fraction(self) -> np.ndarray:
+        """How far each leg is through its stance, in [0, 1) (1 in swing)."""
+        return np.where(self.in_swing, 1.0, self.phase / self.duty_factor)
 
     def __post_init__(self):
         # Immutable, so Drake's state clone (a deepcopy) can share it.
@@ -116,7 +154,13 @@ def InitialAnalysis(geometry: LegGeometry = DEFAULT_LEG_GEOMETRY):
         collision_until=np.full(NUM_LEGS, -np.inf),
         body_balance_sign=0.0, body_balance_start=-np.inf,
         body_balance_release_start=np.inf,
-        body_balance_release_from=np.zeros(NUM_LEGS))
+        body_balance_release_from=np.zeros(NUM_LEGS),
+        p_WB=np.zeros(3), phase=np.zeros(NUM_LEGS), duty_factor=0.5,
+        omega_B=np.zeros(3),
+        v_H=np.zeros(3), p_BF=zeros, foot_load=np.zeros(NUM_LEGS),
+        loaded=np.zeros(NUM_LEGS, dtype=bool), contact_W=zeros,
+        contact_known=np.zeros(NUM_LEGS, dtype=bool), ground_rp=np.zeros(2),
+        ground_height=0.0)
 
 
 class StateAnalysisObserver(LeafSystem):
@@ -240,13 +284,35 @@ class StateAnalysisObserver(LeafSystem):
                                    collision_force, 0.0)
         bb = self._BodyBalance(t, rpy, lateral, speed_lateral, in_swing,
                                previous)
+        # Body velocities in B and in the heading frame.
+        v_W = np.asarray(velocity[:3], dtype=float)
+        omega_B = R.T @ np.asarray(velocity[3:6], dtype=float)
+        v_H = np.array([cos_yaw * v_W[0] + sin_yaw * v_W[1],
+                        -sin_yaw * v_W[0] + cos_yaw * v_W[1], v_W[2]])
+        # Feet: where they are, which bear load, and the ground plane
+        # through where they last did.
+        p_BH = np.array(g.hip_positions, dtype=float)
+        p_BF = p_BH + p_HF
+        p_WF = np.asarray(pose[:3], dtype=float) + p_BF @ R.T
+        foot_load = f_W[:, 2].copy()
+        loaded = foot_load > c.load_threshold_N
+        contact_W = np.where(loaded[:, None], p_WF, previous.contact_W)
+        contact_known = previous.contact_known | loaded
+        ground_rp, ground_height = GroundPlane(
+            contact_W, contact_known, rpy[2], np.asarray(pose[:2]),
+            previous.ground_rp, previous.ground_height)
         return StateAnalysis(
             time=t, rpy=rpy, R_WB=R, R_desired=R_d,
-            p_BH=np.array(g.hip_positions, dtype=float), q=q, p_HF=p_HF,
+            p_BH=p_BH, q=q, p_HF=p_HF,
             J_inv=J_inv, f_B=f_B, in_swing=in_swing, lateral_accel=lateral,
             rpy_active=rpy_active, collision_active=collision_active,
             collision_force_B=collision_force,
-            collision_until=collision_until, **bb)
+            collision_until=collision_until,
+            p_WB=np.array(pose[:3], dtype=float), phase=phase.copy(),
+            duty_factor=self._duty, omega_B=omega_B, v_H=v_H, p_BF=p_BF,
+            foot_load=foot_load, loaded=loaded, contact_W=contact_W,
+            contact_known=contact_known, ground_rp=ground_rp,
+            ground_height=ground_height, **bb)
 
     def _BodyBalance(self, t, rpy, lateral_accel, lateral_speed, in_swing,
                      previous):
@@ -316,6 +382,28 @@ class StateAnalysisObserver(LeafSystem):
             self._Analysis(context))
         state.get_mutable_abstract_state(self._state_index).set_value(
             analysis)
+
+
+def GroundPlane(contact_W, known, yaw, p_xy, previous_rp, previous_height):
+    """(roll, pitch) of the plane z = h + g_x x + g_y y through the feet's
+    last contact points, along the heading (the body attitude parallel to
+    it: climbing is pitch < 0), and its height under p_xy. With fewer than
+    three known points (or a degenerate fit) the previous estimate stays."""
+    if np.count_nonzero(known) < 3:
+        return previous_rp, previous_height
+    pts = contact_W[known]
+    A = np.column_stack([np.ones(len(pts)), pts[:, 0], pts[:, 1]])
+    try:
+        (h, gx, gy), *_ = np.linalg.lstsq(A, pts[:, 2], rcond=None)
+    except np.linalg.LinAlgError:
+        return previous_rp, previous_height
+    if np.linalg.matrix_rank(A) < 3:
+        return previous_rp, previous_height
+    c, s = math.cos(yaw), math.sin(yaw)
+    forward = c * gx + s * gy
+    left = -s * gx + c * gy
+    rp = np.array([math.atan(left), -math.atan(forward)])
+    return rp, float(h + gx * p_xy[0] + gy * p_xy[1])
 
 
 def _WrapAngle(a):

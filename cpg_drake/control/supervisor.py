@@ -58,6 +58,16 @@ class HeadingConfig:
                                    "the commander's look at it)", gt=0)
     transition_s: float = Field(0.2, "blend time of a stride change",
                                 ge=0)
+    yaw_rate_gain_s: float = Field(0.0, "damping: turn rate asked less "
+                                   "per rad/s of measured yaw rate", ge=0)
+    slow_start_deg: float = Field(15.0, "heading error from which the "
+                                  "stride slows down", ge=0)
+    slow_full_deg: float = Field(45.0, "heading error at which the "
+                                 "slow-down is full", gt=0)
+    max_slow_fraction: float = Field(0.0, "largest share of the commanded "
+                                     "speed taken away when off heading "
+                                     "(0: never slow down)", unit="", ge=0,
+                                     le=1)
 
     def Validate(self, prefix: str = "heading") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
@@ -78,6 +88,10 @@ class SpeedControlConfig:
                                  "command", ge=0)
     filter_s: float = Field(0.5, "time constant of the measured-speed "
                             "filter", ge=0)
+    max_heading_error_deg: float = Field(180.0, "no boost while the "
+                                         "heading error is larger (the "
+                                         "robot is not facing where it "
+                                         "goes)", gt=0)
 
     def Validate(self, prefix: str = "speed_control") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
@@ -90,18 +104,36 @@ DIFFERENCE_CHANGE_MPS = 1e-3
 BOOST_CHANGE_MPS = 5e-3
 
 
-def SpeedDifference(config: HeadingConfig, y0: float, y: float,
-                    yaw: float) -> float:
-    """Right-minus-left leg speed (m/s) for the lateral offset y from the
-    line y = y0 and the heading yaw (rad)."""
+def HeadingError(config: HeadingConfig, y0: float, y: float,
+                 yaw: float) -> float:
+    """The heading asked for (toward the line y = y0) less the yaw (rad,
+    wrapped)."""
     c = config
     limit = math.radians(c.max_heading_deg)
     desired = float(np.clip(-c.line_gain_per_m * (y - y0), -limit, limit))
-    error = (desired - yaw + math.pi) % (2 * math.pi) - math.pi
-    omega = c.heading_gain_per_s * error
+    return (desired - yaw + math.pi) % (2 * math.pi) - math.pi
+
+
+def SpeedDifference(config: HeadingConfig, y0: float, y: float,
+                    yaw: float, yaw_rate: float = 0.0) -> float:
+    """Right-minus-left leg speed (m/s) for the lateral offset y from the
+    line y = y0, the heading yaw (rad) and the yaw rate (rad/s)."""
+    c = config
+    error = HeadingError(c, y0, y, yaw)
+    omega = c.heading_gain_per_s * error - c.yaw_rate_gain_s * \
+        c.heading_gain_per_s * yaw_rate
     return float(np.clip(omega * c.foot_spacing_m,
                          -c.max_speed_difference_mps,
                          c.max_speed_difference_mps))
+
+
+def SlowDown(config: HeadingConfig, error: float, commanded: float) -> float:
+    """The stride speed taken away (m/s) for a heading error (rad)."""
+    c = config
+    e = abs(math.degrees(error))
+    span = max(c.slow_full_deg - c.slow_start_deg, 1e-9)
+    share = float(np.clip((e - c.slow_start_deg) / span, 0.0, 1.0))
+    return c.max_slow_fraction * share * commanded
 
 
 def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
@@ -146,9 +178,9 @@ class WalkingSupervisor(LeafSystem):
         body_velocity (6): v_WB and ω_WB in W.
         command (2): [gait index, commanded speed (m/s)]
             (``CommandSource``).
-        stride_adjustment (2): [speed boost, right-minus-left speed
-            difference] (m/s), what the ``CpgCommander`` adds to the
-            commanded speed per side.
+        stride_adjustment (2): [speed boost (negative: a slow-down while
+            off heading), right-minus-left speed difference] (m/s), what
+            the ``CpgCommander`` adds to the commanded speed per side.
 
     It starts acting at ``start_s`` (after the start-up speed ramp).
     """
@@ -198,19 +230,24 @@ class WalkingSupervisor(LeafSystem):
             return adjustment, filters
         gait, commanded = GaitName(command[0]), float(command[1])
         boost, difference = adjustment
-        dv = (SpeedDifference(self._heading, self._y0, float(pose[1]),
-                              float(pose[5]))
+        yaw, yaw_rate = float(pose[5]), float(velocity[5])
+        error = HeadingError(self._heading, self._y0, float(pose[1]), yaw)
+        dv = (SpeedDifference(self._heading, self._y0, float(pose[1]), yaw,
+                              yaw_rate)
               if self._heading.enabled else 0.0)
-        new_boost = boost
+        new_boost = max(boost, 0.0)
         if self._speed.enabled:
-            yaw = float(pose[5])
             forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
             new_boost, filters = SpeedBoost(self._speed, filters, t,
                                             float(forward), commanded)
+            if abs(error) > math.radians(self._speed.max_heading_error_deg):
+                new_boost = 0.0
         # Heading first: keep the boost within the library's range with
         # room for the side difference, or both sides would clip.
         _, top = self._ranges[gait]
         new_boost = min(new_boost, max(0.0, top - commanded - 0.5 * abs(dv)))
+        if self._heading.enabled:
+            new_boost -= SlowDown(self._heading, error, commanded)
         if abs(dv - difference) > DIFFERENCE_CHANGE_MPS or \
                 abs(new_boost - boost) > BOOST_CHANGE_MPS:
             adjustment = np.array([new_boost, dv])

@@ -158,23 +158,26 @@ def _BlendAt(P, o, n, t, value, rate):
 
 
 @numba.njit(cache=True, nogil=True)
-def EvaluateCpgUnit(t, z, reflex, P, rates, command):
-    """A CpgUnit's state rates and commands at (t, z, reflex).
+def EvaluateCpgUnit(t, z, reflex, phase_rate, P, rates, command):
+    """A CpgUnit's state rates and commands at (t, z, reflex, phase_rate).
 
     Args:
         t: Time (s).
         z: State [x (8); ψ (4)].
         reflex: Reflex joint velocity per leg (4,).
+        phase_rate: Sensory phase feedback per leg (4,), rad/s added to the
+            oscillators' phase rate Ω_i.
         P: The targets vector (``PackTargets``).
         rates: Output, [ẋ (8); ψ̇ (4)].
         command: Output, [θ (4); θ̇ (4)].
 
     Returns:
-        False if the reflex input is not finite (outputs then unspecified).
+        False if the reflex or phase input is not finite (outputs then
+        unspecified).
     """
     total = 0.0
     for i in range(NUM_LEGS):
-        total += reflex[i]
+        total += reflex[i] + phase_rate[i]
     if not math.isfinite(total):
         return False
     N = int(P[0])
@@ -215,7 +218,7 @@ def EvaluateCpgUnit(t, z, reflex, P, rates, command):
         kappa = sign * max(abs(a1), floor)
         rates[i] += reflex[i] * (1.0 / kappa)
         # The oscillators' phase rate Ω = ω + 2π ḟ.
-        Omega = omega + 2.0 * math.pi * doff[i]
+        Omega = omega + 2.0 * math.pi * doff[i] + phase_rate[i]
         theta = coef[i * m]
         theta_dot = 0.0
         c1 = 0.0
@@ -266,6 +269,7 @@ def WarmUp() -> None:
          None), (0.0, 0.0, np.zeros(NUM_LEGS), np.zeros(NUM_LEGS), None),
         (0.0, 0.0, np.zeros(NETWORK_SIZE), np.zeros(NETWORK_SIZE), None))
     EvaluateCpgUnit(0.0, np.zeros(NUM_NEURONS + NUM_LEGS), np.zeros(NUM_LEGS),
+                    np.zeros(NUM_LEGS),
                     packed, np.zeros(NUM_NEURONS + NUM_LEGS),
                     np.zeros(2 * NUM_LEGS))
     _WARM = True

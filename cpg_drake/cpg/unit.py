@@ -76,6 +76,7 @@ class CpgUnit(LeafSystem):
         input_ports:
         - reflex
         - targets
+        - phase_feedback
         output_ports:
         - position
         - velocity
@@ -90,6 +91,11 @@ class CpgUnit(LeafSystem):
             run-time blends (``cpg_drake.cpg.params``; size
             ``kernel.TargetsSize(N)``); unconnected means the unit's own
             ``CpgParams``, fixed.
+        phase_feedback (4): sensory feedback on each leg's phase (rad/s,
+            added to ψ̇_i; beyond the paper: contact-driven phase, see
+            ``cpg_drake.control.contact_phase``); unconnected means zero.
+            Every unit of a leg must get the same, so the leg's joints stay
+            in phase.
         position (4): commanded joint angle θ_i (rad) per leg.
         velocity (4): its time derivative θ̇_i (rad/s).
         neurons (8): the RNN state x, for logging.
@@ -113,6 +119,8 @@ class CpgUnit(LeafSystem):
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
         self._targets_port = self.DeclareVectorInputPort(
             "targets", TargetsSize(params.num_harmonics))
+        self._phase_feedback_port = self.DeclareVectorInputPort(
+            "phase_feedback", NUM_LEGS)
         # The compiled evaluation costs about a microsecond, less than a
         # cache entry's bookkeeping, so the command port and the derivatives
         # each run it.
@@ -138,6 +146,9 @@ class CpgUnit(LeafSystem):
 
     def get_targets_input_port(self):
         return self._targets_port
+
+    def get_phase_feedback_input_port(self):
+        return self._phase_feedback_port
 
     def get_desired_state_output_port(self):
         return self._desired_state_port
@@ -187,12 +198,16 @@ class CpgUnit(LeafSystem):
         targets = (self._targets_port.Eval(context)
                    if self._targets_port.HasValue(context)
                    else self._default_targets)
+        phase = (self._phase_feedback_port.Eval(context)
+                 if self._phase_feedback_port.HasValue(context)
+                 else _NO_REFLEX)
         if not EvaluateCpgUnit(
                 t, context.get_continuous_state_vector().get_value(), reflex,
-                targets, rates, command):
+                phase, targets, rates, command):
             raise RuntimeError(
-                f"CpgUnit '{self.get_name()}': non-finite reflex input "
-                f"{np.asarray(reflex).tolist()} at t = {t:.4f} s")
+                f"CpgUnit '{self.get_name()}': non-finite reflex or phase "
+                f"input {np.asarray(reflex).tolist()}, "
+                f"{np.asarray(phase).tolist()} at t = {t:.4f} s")
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         self._Evaluate(context, derivatives.get_mutable_vector()

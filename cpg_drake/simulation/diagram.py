@@ -134,6 +134,12 @@ def _AddLoggers(builder, built_parts, scenario) -> dict:
         **{f"reflex_{name}": LogVectorOutput(
             module.GetOutputPort("reflex"), builder, dt)
            for name, module in reflex.reflexes.items()},
+        **{f"offsets_{name}": LogVectorOutput(
+            module.GetOutputPort("foot_offsets"), builder, dt)
+           for name, module in reflex.offset_modules.items()},
+        **({"phase_feedback": LogVectorOutput(
+            reflex.phase_feedback.GetOutputPort("phase_feedback"), builder,
+            dt)} if reflex.phase_feedback is not None else {}),
         "k_vector": LogVectorOutput(
             cpg.commander.get_k_vector_output_port(), builder, dt),
         # The full [q; v], for replays and videos.
@@ -170,7 +176,7 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         stride_transition_s=scenario.heading.transition_s)
     sensors = AddSensors(builder, plant, indices)
     reflex_controller = AddReflexController(
-        builder, cpg.units, sensors, scenario.reflexes, library.duty_factor)
+        builder, cpg, sensors, scenario.reflexes, library.duty_factor)
     supervisor = None
     if supervised:
         supervisor = AddWalkingSupervisor(

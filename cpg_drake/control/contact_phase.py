@@ -1,0 +1,116 @@
+"""Contact-driven CPG phase (beyond the paper): the feet's touchdowns feed
+the oscillators' phases, as in the sensory-feedback CPGs of Kimura
+(Tekken), Righetti and Ijspeert (ICRA 2008) and Owaki's "tegotae" rule.
+
+In the paper's CPG the linear oscillators are a clock: each leg's phase ψ_i
+advances at ω whatever the feet meet, and the Eq. 5 regulation ties the
+network to it. Here a feedback u_i (rad/s, the CpgUnits' ``phase_feedback``
+input, the same for the four units of a leg) modulates ψ̇_i = Ω_i + u_i:
+
+* early touchdown: a foot loaded after ``early_fraction`` of its swing ends
+  the swing faster, u_i = ``advance_factor`` ω, so the leg's stance begins
+  when it lands rather than when the clock says;
+* late touchdown: a foot that has not been loaded when its stance begins
+  (it steps into a hole, or the body has tipped away from it) holds its
+  phase, u_i = -``hold_factor`` ω, until it lands, for at most
+  ``max_hold_s``;
+* coupling: u_i += k (ψ̄_i - ψ_i), with ψ̄_i the leg's phase that the gait's
+  offsets give relative to the other legs (their circular mean), so the
+  gait's phase relations return after a disturbance (the clock alone would
+  keep any shift).
+
+Everything it holds (each leg's hold timer and whether it has landed in
+the current stance) is discrete state, changed at the controller rate.
+"""
+
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from cpg_drake.control.reflex_config import ContactPhaseConfig
+from cpg_drake.control.state_analysis import InitialAnalysis
+from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.cpg.kernel import BlendAt, TargetsLayout, TargetsSize
+
+TWO_PI = 2.0 * math.pi
+
+
+def WrapPi(a):
+    """Angles wrapped to [-π, π)."""
+    return (np.asarray(a) + math.pi) % TWO_PI - math.pi
+
+
+class ContactPhaseFeedback(LeafSystem):
+    """Touchdown-driven phase feedback for the CpgUnits (see the module).
+
+    .. pydrake_system::
+
+        name: ContactPhaseFeedback
+        input_ports:
+        - state_analysis
+        - targets
+        output_ports:
+        - phase_feedback
+
+    Ports:
+        state_analysis (abstract): the observer's ``StateAnalysis``.
+        targets: a CpgUnit's targets vector (the current leg offsets and
+            ω; ``CpgCommander.targets_hip_roll``).
+        phase_feedback (4): u_i (rad/s) for every CpgUnit.
+    """
+
+    def __init__(self, config: ContactPhaseConfig, rate_hz: float,
+                 num_harmonics: int = 6):
+        super().__init__()
+        self._config = config
+        self._dt = 1.0 / float(rate_hz)
+        self._analysis_port = self.DeclareAbstractInputPort(
+            "state_analysis", AbstractValue.Make(InitialAnalysis()))
+        self._targets_port = self.DeclareVectorInputPort(
+            "targets", TargetsSize(num_harmonics))
+        self._u = self.DeclareDiscreteState(BasicVector(np.zeros(NUM_LEGS)))
+        # Per leg: landed in the current stance (0/1), time held (s).
+        self._memory = self.DeclareDiscreteState(
+            BasicVector(np.zeros(2 * NUM_LEGS)))
+        self.DeclareStateOutputPort("phase_feedback", self._u)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._dt, offset_sec=0.0, update=self._Update)
+
+    def Feedback(self, analysis, offsets, omega, landed, held):
+        """(u (4,), landed (4,), held (4,)) for one tick (pure)."""
+        c = self._config
+        u = np.zeros(NUM_LEGS)
+        swing = analysis.in_swing
+        stance = ~swing
+        loaded = analysis.loaded
+        landed = np.where(swing, 0.0, np.maximum(landed, loaded))
+        early = swing & loaded & (analysis.swing_fraction >= c.early_fraction)
+        u[early] = c.advance_factor * omega
+        waiting = stance & (landed < 0.5) & (
+            analysis.stance_fraction < c.late_window) & (held < c.max_hold_s)
+        u[waiting] = -c.hold_factor * omega
+        held = np.where(swing, 0.0, held + waiting * self._dt)
+        # Coupling of the relative phases (the circular mean of the legs'
+        # phases less their offsets is the common one).
+        relative = TWO_PI * (analysis.phase - offsets)
+        common = math.atan2(np.mean(np.sin(relative)),
+                            np.mean(np.cos(relative)))
+        u += c.coupling_per_s * WrapPi(common - relative)
+        return u, landed, held
+
+    def _Update(self, context, discrete_state):
+        analysis = self._analysis_port.Eval(context)
+        targets = self._targets_port.Eval(context)
+        layout = TargetsLayout(targets)
+        t = context.get_time()
+        offsets, _, _ = BlendAt(targets, layout.offsets, t)
+        network, _, _ = BlendAt(targets, layout.network, t)
+        memory = context.get_discrete_state(self._memory).get_value()
+        u, landed, held = self.Feedback(
+            analysis, offsets, float(network[-1]), memory[:NUM_LEGS],
+            memory[NUM_LEGS:])
+        discrete_state.get_mutable_vector(self._u).SetFromVector(u)
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(
+            np.concatenate([landed, held]))

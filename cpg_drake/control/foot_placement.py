@@ -1,0 +1,92 @@
+"""Foot placement (beyond the paper; generalises the body balance step of
+Eq. 8): each swinging leg lands where the body's velocity error asks.
+
+A push or a trip leaves the body moving sideways, or faster or slower than
+the stride. The capture point of a body of height h moving at v is
+v √(h/g) ahead of it: a foot placed there stops it. Each swinging foot is
+moved, while it swings (and before ``freeze_fraction`` of the swing), to
+
+    gain × v_y √(h/g)                      sideways, and
+    forward_gain × (v_x - v_stride) √(h/g) fore-aft,
+
+(heading frame, converted to B; deadbands ignore the small errors of normal
+walking), capped at ``max_step_m``. The offset is held through the stance
+that follows, where the foot is planted, and decays there once the error is
+gone. Any leg, at any phase of the gait, steps when it next swings; in a
+trot a diagonal pair steps together.
+"""
+
+import math
+
+import numpy as np
+
+from cpg_drake.control.foot_offsets import FootOffsetModule, RateLimited
+from cpg_drake.control.reflex_config import FootPlacementConfig
+
+GRAVITY = 9.81
+
+
+class FootPlacementReflex(FootOffsetModule):
+    """Capture-point foot placement (see the module).
+
+    .. pydrake_system::
+
+        name: FootPlacementReflex
+        input_ports:
+        - state_analysis
+        - k_vector
+        output_ports:
+        - foot_offsets
+
+    Ports:
+        k_vector (4): the CpgCommander's [gait, command, stride speed,
+            speed difference]; the stride speed is the speed the pattern
+            already places the feet for.
+    """
+
+    def __init__(self, config: FootPlacementConfig, rate_hz: float):
+        super().__init__(config, rate_hz)
+        self._k_port = self.DeclareVectorInputPort("k_vector", 4)
+
+    def Target(self, analysis, stride_mps: float) -> np.ndarray:
+        """The placement offset in B (x, y, 0) for the current velocity."""
+        c = self._config
+        scale = math.sqrt(c.com_height_m / GRAVITY)
+        vx = analysis.v_H[0] - stride_mps
+        vy = analysis.v_H[1]
+        vx = math.copysign(max(abs(vx) - c.forward_deadband_mps, 0.0), vx)
+        vy = math.copysign(max(abs(vy) - c.lateral_deadband_mps, 0.0), vy)
+        offset_H = scale * np.array([c.forward_gain * c.gain * vx,
+                                     c.gain * vy, 0.0])
+        norm = np.linalg.norm(offset_H)
+        if norm > c.max_step_m:
+            offset_H *= c.max_step_m / norm
+        # H -> B: the heading frame's axes seen in B (small roll and pitch
+        # drop out of a horizontal offset).
+        yaw = analysis.rpy[2]
+        R_WH = np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
+                         [math.sin(yaw), math.cos(yaw), 0.0],
+                         [0.0, 0.0, 1.0]])
+        offset_B = analysis.R_WB.T @ (R_WH @ offset_H)
+        offset_B[2] = 0.0
+        return offset_B
+
+    def Offsets(self, analysis, previous, dt, context):
+        c = self._config
+        k = (self._k_port.Eval(context) if self._k_port.HasValue(context)
+             else np.zeros(4))
+        target = self.Target(analysis, float(k[2]))
+        d = previous.copy()
+        swinging = analysis.in_swing & (analysis.swing_fraction <
+                                        c.freeze_fraction)
+        moved = RateLimited(previous, np.tile(target, (4, 1)),
+                            c.max_rate_mps, dt)
+        decay = np.exp(-dt / c.release_s)
+        calm = not np.any(target)
+        for i in range(4):
+            if swinging[i]:
+                d[i] = moved[i]
+            elif calm and not analysis.in_swing[i]:
+                d[i] = previous[i] * decay
+        d[:, 2] = 0.0
+        return d

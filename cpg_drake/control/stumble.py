@@ -1,0 +1,73 @@
+"""Stumble correction (beyond the paper): the stumbling corrective
+reaction of cats. A swinging foot that meets an obstacle (a contact force
+that is mostly horizontal, as off a rock bar's face) is pulled back and
+lifted for the rest of its swing, wherever in the swing it is, and carried
+over; the offsets are released in the stance that follows.
+
+The collision reflex of Eq. 7 lifts the foot along (or, by default, up at
+the speed of) the contact force for ``hold_s`` and only in mid-swing; a foot
+caught at the end of its swing is then held against the bar's face by the
+stiff joint servos and brakes under the body. This module keeps the foot
+up until it lands.
+"""
+
+import numpy as np
+from pydrake.systems.framework import BasicVector
+
+from cpg_drake.control.foot_offsets import (OFFSET_SIZE, FootOffsetModule,
+                                            RateLimited)
+from cpg_drake.control.reflex_config import StumbleConfig
+from cpg_drake.cpg.gaits import NUM_LEGS
+
+
+class StumbleCorrection(FootOffsetModule):
+    """Pull back and lift a blocked swinging foot (see the module).
+
+    .. pydrake_system::
+
+        name: StumbleCorrection
+        input_ports:
+        - state_analysis
+        output_ports:
+        - foot_offsets
+    """
+
+    def __init__(self, config: StumbleConfig, rate_hz: float):
+        super().__init__(config, rate_hz)
+        # 1 for a leg whose current swing has met an obstacle.
+        self._latch = self.DeclareDiscreteState(BasicVector(np.zeros(4)))
+
+    def Blocked(self, analysis) -> np.ndarray:
+        """Swinging feet that meet an obstacle now, (4,) bool."""
+        c = self._config
+        f = analysis.f_B
+        horizontal = np.hypot(f[:, 0], f[:, 1])
+        vertical = np.abs(f[:, 2])
+        return (analysis.in_swing &
+                (analysis.swing_fraction >= c.ignore_first_fraction) &
+                (np.linalg.norm(f, axis=1) > c.force_threshold_N) &
+                (horizontal > c.min_horizontal_ratio * vertical))
+
+    def Step(self, analysis, previous, latched, dt):
+        """(offsets (4, 3), latched (4,)) after one tick."""
+        c = self._config
+        active = analysis.in_swing & (self.Blocked(analysis) | (latched > 0))
+        target = np.array([-c.pull_back_m, 0.0, c.lift_m])
+        moved = RateLimited(previous, np.tile(target, (4, 1)),
+                            c.max_rate_mps, dt)
+        decay = np.exp(-dt / c.release_s)
+        d = np.where(active[:, None], moved, previous * decay)
+        return d, active.astype(float)
+
+    def Offsets(self, analysis, previous, dt, context):
+        latched = context.get_discrete_state(self._latch).get_value()
+        return self.Step(analysis, previous, latched, dt)[0]
+
+    def _Update(self, context, discrete_state):
+        super()._Update(context, discrete_state)
+        analysis = self._analysis_port.Eval(context)
+        old = context.get_discrete_state(self._state).get_value()
+        previous = old[:OFFSET_SIZE].reshape(NUM_LEGS, 3)
+        latched = context.get_discrete_state(self._latch).get_value()
+        _, latched = self.Step(analysis, previous, latched, self._dt)
+        discrete_state.get_mutable_vector(self._latch).SetFromVector(latched)

@@ -1,0 +1,248 @@
+"""The foot-offset modules (posture, foot placement, stumble correction)
+and the system that turns offsets into the neurons' reflex input, with
+fixed ports against the closed forms."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+
+from cpg_drake.control.foot_offsets import FootOffsetReflex
+from cpg_drake.control.foot_placement import FootPlacementReflex
+from cpg_drake.control.posture import StancePostureController
+from cpg_drake.control.reflex_config import (FootPlacementConfig,
+                                             PostureConfig, ReflexConfig,
+                                             StumbleConfig)
+from cpg_drake.control.state_analysis import (GroundPlane, RotationRpy,
+                                              StateAnalysisObserver)
+from cpg_drake.control.stumble import StumbleCorrection
+from cpg_drake.robot.model import StandingPose
+
+Q = StandingPose(0.64)
+
+
+def _Analysis(**changes):
+    """A StateAnalysis standing level at 0.64 m, all feet loaded."""
+    observer = StateAnalysisObserver(ReflexConfig(), duty_factor=0.6)
+    joint_state = np.concatenate([Q.reshape(-1), np.zeros(16)])
+    pose = np.array([0, 0, 0.64, 0, 0, 0.0])
+    forces = np.tile([0.0, 0.0, 370.0], 4)
+    initial = observer.GetOutputPort("state_analysis").Eval(
+        observer.CreateDefaultContext())
+    a = observer.Analyze(0.0, joint_state, pose, np.zeros(6), np.zeros(3),
+                         forces, np.array([0.1, 0.1, 0.1, 0.1]), initial)
+    return dataclasses.replace(a, **changes)
+
+
+def _Run(module, analysis, seconds=0.2, k_vector=None):
+    context = module.CreateDefaultContext()
+    module.GetInputPort("state_analysis").FixValue(
+        context, AbstractValue.Make(analysis))
+    if k_vector is not None:
+        module.GetInputPort("k_vector").FixValue(context, k_vector)
+    Simulator(module, context).AdvanceTo(seconds)
+    out = module.GetOutputPort("foot_offsets").Eval(context)
+    return out[:12].reshape(4, 3), out[12:].reshape(4, 3)
+
+
+def test_the_ground_plane_through_the_contact_points():
+    # Feet on a 10 deg incline rising along +x, heading along +x.
+    slope = math.tan(math.radians(10.0))
+    pts = np.array([[0.32, 0.2, 0.32 * slope], [0.32, -0.2, 0.32 * slope],
+                    [-0.32, 0.2, -0.32 * slope],
+                    [-0.32, -0.2, -0.32 * slope]])
+    rp, h = GroundPlane(pts, np.ones(4, bool), 0.0, np.array([0.0, 0.0]),
+                        np.zeros(2), 0.0)
+    np.testing.assert_allclose(rp, [0.0, -math.radians(10.0)], atol=1e-12)
+    assert h == pytest.approx(0.0)
+    # Heading across the slope (yaw 90 deg): the ground rises to the right.
+    rp, _ = GroundPlane(pts, np.ones(4, bool), math.pi / 2,
+                        np.zeros(2), np.zeros(2), 0.0)
+    np.testing.assert_allclose(rp, [-math.radians(10.0), 0.0], atol=1e-12)
+    # Two known points: the previous estimate stays.
+    rp, h = GroundPlane(pts, np.array([1, 1, 0, 0], bool), 0.0, np.zeros(2),
+                        np.array([0.1, 0.2]), 0.3)
+    np.testing.assert_allclose(rp, [0.1, 0.2])
+
+
+def test_posture_moves_stance_feet_to_rotate_the_body_back():
+    config = PostureConfig(enabled=True, rate_gain_s=0.0, height_gain=0.0,
+                           max_rate_mps=100.0)
+    roll = math.radians(3.0)              # body rolled left side up
+    a = _Analysis(rpy=np.array([roll, 0.0, 0.0]), R_WB=RotationRpy(
+        (roll, 0.0, 0.0)))
+    d, _ = _Run(StancePostureController(config, 200.0), a)
+    y = a.p_BH[:, 1]
+    # Undo the roll: left feet (y > 0) up relative to the body, right down:
+    # d_z = -δ_roll y with δ_roll = k (0 - roll).
+    np.testing.assert_allclose(d[:, 2], config.attitude_gain * roll * y,
+                               atol=1e-9)
+    assert np.all(d[:, :2] == 0.0)
+
+
+def test_posture_follows_the_ground_and_leaves_swinging_legs_alone():
+    config = PostureConfig(enabled=True, rate_gain_s=0.0, height_gain=0.0,
+                           max_rate_mps=100.0)
+    pitch = -math.radians(8.0)            # climbing, body parallel to it
+    a = _Analysis(rpy=np.array([0.0, pitch, 0.0]),
+                  ground_rp=np.array([0.0, pitch]))
+    d, _ = _Run(StancePostureController(config, 200.0), a)
+    np.testing.assert_allclose(d, 0.0, atol=1e-12)
+    # Level with gravity instead (ground_following 0): the front legs
+    # shorten (feet up relative to the body, d_z > 0) and the hind ones
+    # lengthen, to pitch the nose back down.
+    level = dataclasses.replace(config, ground_following=0.0)
+    d, _ = _Run(StancePostureController(level, 200.0), a)
+    assert d[0, 2] > 0 and d[1, 2] > 0 and d[2, 2] < 0 and d[3, 2] < 0
+    # Swinging legs keep no offset; an unloaded stance foot is not
+    # retracted.
+    swing = dataclasses.replace(a, in_swing=np.array([True, False, False,
+                                                      True]))
+    d, _ = _Run(StancePostureController(level, 200.0), swing)
+    assert d[0, 2] == 0.0 and d[3, 2] == 0.0 and d[1, 2] > 0
+    light = dataclasses.replace(a, foot_load=np.array([0, 0, 0, 0.0]))
+    d, _ = _Run(StancePostureController(level, 200.0), light)
+    assert np.all(d[:, 2] <= 0.0)       # extends only
+
+
+def test_foot_placement_steps_toward_the_capture_point_while_swinging():
+    config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
+                                 lateral_deadband_mps=0.0)
+    # Moving left at 0.8 m/s: swinging feet step left by v sqrt(h/g).
+    a = _Analysis(v_H=np.array([1.0, 0.8, 0.0]),
+                  in_swing=np.array([True, False, False, True]),
+                  phase=np.array([0.7, 0.1, 0.1, 0.7]))
+    d, _ = _Run(FootPlacementReflex(config, 200.0), a,
+                k_vector=np.array([1.0, 1.0, 1.0, 0.0]))
+    expected = 0.8 * math.sqrt(config.com_height_m / 9.81)
+    np.testing.assert_allclose(d[[0, 3], 1], expected, rtol=1e-9)
+    np.testing.assert_allclose(d[[0, 3], 0], 0.0, atol=1e-12)   # on speed
+    np.testing.assert_allclose(d[[1, 2]], 0.0)                  # planted
+    # Capped at max_step_m.
+    fast = dataclasses.replace(a, v_H=np.array([1.0, 5.0, 0.0]))
+    d, _ = _Run(FootPlacementReflex(config, 200.0), fast,
+                k_vector=np.array([1.0, 1.0, 1.0, 0.0]))
+    np.testing.assert_allclose(d[0, 1], config.max_step_m)
+
+
+def test_stumble_lifts_a_blocked_swinging_foot_for_the_rest_of_the_swing():
+    config = StumbleConfig(enabled=True, max_rate_mps=100.0)
+    # LF swinging, a bar's face pushing it back.
+    f_B = np.zeros((4, 3))
+    f_B[0] = [-300.0, 0.0, 50.0]
+    a = _Analysis(f_B=f_B, in_swing=np.array([True, False, False, False]),
+                  phase=np.array([0.9, 0.1, 0.1, 0.1]))
+    module = StumbleCorrection(config, 200.0)
+    context = module.CreateDefaultContext()
+    port = module.GetInputPort("state_analysis")
+    port.FixValue(context, AbstractValue.Make(a))
+    simulator = Simulator(module, context)
+    simulator.AdvanceTo(0.05)
+    d = module.GetOutputPort("foot_offsets").Eval(context)[:12].reshape(4, 3)
+    np.testing.assert_allclose(d[0], [-config.pull_back_m, 0.0,
+                                      config.lift_m])
+    np.testing.assert_allclose(d[1:], 0.0)
+    # The obstacle gone, still in the same swing: the foot stays up.
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=np.zeros((4, 3)))))
+    simulator.AdvanceTo(0.1)
+    d = module.GetOutputPort("foot_offsets").Eval(context)[:12].reshape(4, 3)
+    assert d[0, 2] == pytest.approx(config.lift_m)
+    # Landed (stance): released.
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=np.zeros((4, 3)), in_swing=np.zeros(4, bool))))
+    simulator.AdvanceTo(0.5)
+    d = module.GetOutputPort("foot_offsets").Eval(context)[:12].reshape(4, 3)
+    assert abs(d[0, 2]) < 1e-3
+
+
+def test_offsets_become_the_neurons_reflex_input_exactly():
+    """r = J⁻¹ (ḋ + λ d): with the CPG's first-order neuron response
+    Δθ̇ = -λ Δθ + r, the joint offset follows J⁻¹ d."""
+    a = _Analysis()
+    system = FootOffsetReflex(2, reflex_rate=50.0)
+    context = system.CreateDefaultContext()
+    system.GetInputPort("state_analysis").FixValue(context,
+                                                   AbstractValue.Make(a))
+    d1 = np.zeros(24)
+    d1[:12] = np.tile([0.01, 0.0, -0.02], 4)
+    d1[12:] = np.tile([0.0, 0.1, 0.0], 4)
+    d2 = np.zeros(24)
+    d2[2] = 0.005
+    system.GetInputPort("foot_offsets_0").FixValue(context, d1)
+    system.GetInputPort("foot_offsets_1").FixValue(context, d2)
+    r = system.GetOutputPort("reflex").Eval(context).reshape(4, 4)
+    d = (d1 + d2)[:12].reshape(4, 3)
+    d_dot = (d1 + d2)[12:].reshape(4, 3)
+    for leg in range(4):
+        np.testing.assert_allclose(
+            r[:, leg], a.J_inv[leg] @ (d_dot[leg] + 50.0 * d[leg]),
+            rtol=1e-12)
+
+
+def test_yaw_strokes_rotate_the_stance_feet_about_the_body_center():
+    from cpg_drake.control.reflex_config import YawStrokeConfig
+    from cpg_drake.control.yaw_stroke import YawStroke
+    config = YawStrokeConfig(enabled=True)
+    module = YawStroke(config, 200.0, {"trot": 0.5})
+    # Δv = 0.22 m/s over w = 0.44 m: 0.5 rad/s to the left.
+    k = np.array([1.0, 1.0, 1.0, 0.22])
+    assert module.TurnRate(k) == pytest.approx(0.5)
+    # Mid-stance (fraction 0.5): no offset; at touchdown (0): pre-rotated
+    # by +ω T_s / 2.
+    for phase, share in ((0.3, 0.0), (0.0, 0.5)):
+        a = _Analysis(phase=np.full(4, phase))
+        d, _ = _Run(module, a, k_vector=k)
+        T_s = a.duty_factor * 0.5
+        p = a.p_BF
+        tangent = np.column_stack([-p[:, 1], p[:, 0], np.zeros(4)])
+        np.testing.assert_allclose(d, 0.5 * T_s * share * tangent,
+                                   atol=1e-12)
+
+
+def test_contact_phase_ends_early_swings_holds_late_ones_and_couples():
+    from cpg_drake.control.contact_phase import ContactPhaseFeedback
+    from cpg_drake.control.reflex_config import ContactPhaseConfig
+    config = ContactPhaseConfig(enabled=True, coupling_per_s=0.0)
+    feedback = ContactPhaseFeedback(config, 200.0)
+    omega = 4 * math.pi
+    trot = np.array([0.0, 0.5, 0.5, 0.0])
+    # LF late in its swing and loaded: it lands early; RF just into its
+    # stance and not loaded: it holds; LH, RH as planned.
+    phase = np.array([0.9, 0.05, 0.55, 0.4])
+    a = _Analysis(phase=phase, in_swing=phase >= 0.6,
+                  loaded=np.array([True, False, True, True]))
+    u, landed, held = feedback.Feedback(a, trot, omega, np.zeros(4),
+                                        np.zeros(4))
+    np.testing.assert_allclose(u, [config.advance_factor * omega,
+                                   -config.hold_factor * omega, 0.0, 0.0])
+    assert held[1] == pytest.approx(1 / 200.0)
+    # The coupling pulls a leg that lags the gait's phase relations ahead.
+    coupled = ContactPhaseFeedback(ContactPhaseConfig(enabled=True), 200.0)
+    lagging = np.array([0.0, 0.5, 0.5, 0.95])      # RH 0.05 behind
+    a = _Analysis(phase=lagging, in_swing=np.zeros(4, bool))
+    u, _, _ = coupled.Feedback(a, trot, omega, np.ones(4), np.zeros(4))
+    assert u[3] > 0 and np.all(u[:3] < 0)
+    # About the common phase: the others give up a third as much each.
+    np.testing.assert_allclose(u[:3], -u[3] / 3, rtol=0.05)
+
+
+def test_the_supervisor_slows_down_and_stops_boosting_off_heading():
+    from cpg_drake.control.supervisor import (HeadingConfig,
+                                              SpeedControlConfig, SlowDown,
+                                              WalkingSupervisor)
+    heading = HeadingConfig(max_slow_fraction=0.6, slow_start_deg=10,
+                            slow_full_deg=30)
+    assert SlowDown(heading, math.radians(5), 1.0) == 0.0
+    assert SlowDown(heading, math.radians(20), 1.0) == pytest.approx(0.3)
+    assert SlowDown(heading, math.radians(50), 1.0) == pytest.approx(0.6)
+    sup = WalkingSupervisor(heading, SpeedControlConfig(
+        max_heading_error_deg=15), {"trot": (0.0, 1.5)})
+    # Slow (0.5 of 1.0 m/s) and 40 deg off heading: no boost, a slow-down.
+    adjustment, _ = sup.Adjustment(
+        1.0, [0, 0, 0.6, 0, 0, math.radians(40)], [0.5, 0, 0, 0, 0, 0],
+        [1, 1.0], [0.0, 0.0], [0.0, 0.0, 0.0, 0.0])
+    assert adjustment[0] == pytest.approx(-0.6)
