@@ -48,23 +48,29 @@ def _SortKey(value):
     return (4, 0, json.dumps(value, sort_keys=True))
 
 
-def _Categories(values, bounds=None):
+def Categories(values, bounds=None, bins: typing.Optional[int] = None):
     """(labels in order, value -> label) for a field's values: the distinct
-    values, or for many distinct numbers, equal-width bins over ``bounds``
-    (the declared range, if any) or the values' range."""
+    values, or for many distinct numbers (more than 12), equal-width bins
+    over ``bounds`` (the declared range, if any) or the values' range.
+
+    ``bins`` (>= 1) always bins numbers in that many bins, however few
+    distinct values there are (the same columns at any sample size).
+    """
     distinct = {}
     for value in values:
         distinct.setdefault(FormatValue(value), value)
     numbers = [v for v in distinct.values() if _IsNumber(v)]
-    if len(distinct) > _MAX_CATEGORIES and len(numbers) == len(distinct):
+    if numbers and len(numbers) == len(distinct) and (
+            bins or len(distinct) > _MAX_CATEGORIES):
+        count = int(bins or _BINS)
         lo, hi = bounds if bounds else (min(numbers), max(numbers))
-        edges = [lo + (hi - lo) * i / _BINS for i in range(_BINS + 1)]
+        edges = [lo + (hi - lo) * i / count for i in range(count + 1)]
         labels = [f"[{edges[i]:.3g}, {edges[i + 1]:.3g}"
-                  f"{']' if i == _BINS - 1 else ')'}" for i in range(_BINS)]
+                  f"{']' if i == count - 1 else ')'}" for i in range(count)]
 
         def Bin(value):
-            i = int((value - lo) / (hi - lo) * _BINS) if hi > lo else 0
-            return labels[min(max(i, 0), _BINS - 1)]
+            i = int((value - lo) / (hi - lo) * count) if hi > lo else 0
+            return labels[min(max(i, 0), count - 1)]
         return labels, Bin
     ordered = sorted(distinct.values(), key=_SortKey)
     return [FormatValue(v) for v in ordered], FormatValue
@@ -105,17 +111,18 @@ def _Dedupe(results):
     return list(LatestResults(r for r in results if "run_id" in r).values())
 
 
-def _Grid(results, x_field, y_field, bounds=None):
+def _Grid(results, x_field, y_field, bounds=None, bins=None):
     """(x labels, y labels, {(x, y): _Tally})."""
     bounds = bounds or {}
+    bins = bins or {}
     xs = [r["point"].get(x_field) for r in results]
-    x_labels, x_key = _Categories(xs, bounds.get(x_field))
+    x_labels, x_key = Categories(xs, bounds.get(x_field), bins.get(x_field))
     if y_field is None:
         y_labels, y_key = ["all"], (lambda value: "all")
     else:
-        y_labels, y_key = _Categories((r["point"].get(y_field)
-                                       for r in results),
-                                      bounds.get(y_field))
+        y_labels, y_key = Categories((r["point"].get(y_field)
+                                      for r in results),
+                                     bounds.get(y_field), bins.get(y_field))
     cells = {(x, y): _Tally() for x in x_labels for y in y_labels}
     for r in results:
         cells[(x_key(r["point"].get(x_field)),
@@ -125,21 +132,24 @@ def _Grid(results, x_field, y_field, bounds=None):
 
 def PlotSuccessHeatMap(results, x_field: str, y_field: typing.Optional[str],
                        path, title: str = "",
-                       bounds: typing.Optional[dict] = None) -> Path:
+                       bounds: typing.Optional[dict] = None,
+                       bins: typing.Optional[dict] = None) -> Path:
     """A heat map of the success rate over two swept fields (one with
     ``y_field=None``), each cell annotated with the rate and
     successes/completed runs (and errors); cells with no completed run are
     gray. Drawn with matplotlib's Agg canvas (no pyplot, no backend change).
 
     ``bounds`` maps a field to its (lo, hi) range, for binning many distinct
-    numbers (e.g. random uniform values) in equal bins over that range.
+    numbers (e.g. random uniform values) in equal bins over that range;
+    ``bins`` maps a field to a number of bins to use always (``Categories``).
     """
     import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     results = [r for r in _Dedupe(results) if x_field in r.get("point", {})]
-    x_labels, y_labels, cells = _Grid(results, x_field, y_field, bounds)
+    x_labels, y_labels, cells = _Grid(results, x_field, y_field, bounds,
+                                      bins)
     nx, ny = len(x_labels), len(y_labels)
     rates = np.full((ny, nx), np.nan)
     for (x, y), tally in cells.items():
@@ -198,7 +208,9 @@ def PlotSuccessHeatMap(results, x_field: str, y_field: typing.Optional[str],
     return path
 
 
-def _ReasonPattern(reason: str) -> str:
+def ReasonPattern(reason: str) -> str:
+    """A failure reason with its numbers masked as ``#``, to group alike
+    failures (``fell: tilted # deg at t = # s (limit # deg)``)."""
     return re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", reason)
 
 
@@ -258,8 +270,8 @@ def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
     pending = max(0, planned - len(results))
     per_field = {}
     for field in fields:
-        labels, key = _Categories((r["point"].get(field) for r in results),
-                                  bounds.get(field))
+        labels, key = Categories((r["point"].get(field) for r in results),
+                                 bounds.get(field))
         tallies = {label: _Tally() for label in labels}
         for r in results:
             tallies[key(r["point"].get(field))].Add(r)
@@ -267,7 +279,7 @@ def SummarizeSweep(results, out_dir, sweep: typing.Optional[Sweep] = None,
     reasons = {}
     for r in results:
         if r.get("status") == STATUS_OK and not r.get("success"):
-            pattern = _ReasonPattern(str(r.get("failure_reason")))
+            pattern = ReasonPattern(str(r.get("failure_reason")))
             reasons[pattern] = reasons.get(pattern, 0) + 1
     errored = [r for r in results if r.get("status") != STATUS_OK]
     walls = sorted(r["wall_time_s"] for r in results

@@ -63,10 +63,16 @@ def DefaultOutDir(sweep_name: str,
     out = Path("out") / "sweeps" / SafeName(sweep_name)
     if not extra_overrides:
         return out
-    key = json.dumps(JsonSafe(extra_overrides), sort_keys=True,
+    return out.with_name(f"{out.name}-{OverridesDigest(extra_overrides)}")
+
+
+def OverridesDigest(overrides) -> str:
+    """8 hex digits of a SHA-256 over ``overrides`` as sorted, compact JSON:
+    the suffix that keeps the output of runs with other overrides apart
+    (``DefaultOutDir``, ``cpg-drake validate`` and ``tune``)."""
+    key = json.dumps(JsonSafe(overrides), sort_keys=True,
                      separators=(",", ":"))
-    return out.with_name(f"{out.name}-"
-                         f"{hashlib.sha256(key.encode()).hexdigest()[:8]}")
+    return hashlib.sha256(key.encode()).hexdigest()[:8]
 
 
 def RunSweep(sweep: Sweep, out_dir, workers: typing.Optional[int] = None,
