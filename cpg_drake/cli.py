@@ -6,6 +6,9 @@
     cpg-drake perturb [--out DIR]      the §II-C experiment (Fig. 3)
     cpg-drake bench [--out FILE]       controller cost vs the physics floor
     cpg-drake sweep SWEEP.yaml         a grid or random sample of runs
+    cpg-drake validate [SUITE ...]     success rates with 95% intervals on
+                                       the robustness suites
+    cpg-drake tune TUNE.yaml           optimise gains on the tuning split
     cpg-drake ablation [--out DIR]     the trials with each reflex on/off
     cpg-drake train --gait G [--out F] RTRL training of one gait network
     cpg-drake gaits                    Table I and the shipped networks
@@ -409,6 +412,140 @@ def _AddSweepParser(sub) -> None:
     p.set_defaults(func=_Sweep)
 
 
+def _Validate(args) -> int:
+    from cpg_drake.studies.sweep.backends import WorkerStartError
+    from cpg_drake.studies.validate import (REPORT_JSON, REPORT_MD,
+                                            DefaultValidateDir,
+                                            FormatSummaryLines,
+                                            ParseSelection, ReadOverrides,
+                                            RunValidate)
+
+    _CheckPoolArgs(args)
+    overrides = ReadOverrides(args.overrides)
+    selection = ParseSelection(args.suites)
+    out = Path(args.out) if args.out else DefaultValidateDir(args.split,
+                                                             overrides)
+    if args.compare and not (Path(args.compare) / REPORT_JSON).exists():
+        raise CliError(f"--compare: no {REPORT_JSON} in {args.compare} (a "
+                       f"cpg-drake validate output directory)")
+    if args.dry_run:
+        total = 0
+        for suite, set_names in selection:
+            for set_name in set_names:
+                sweep = suite.SetSweep(set_name, args.split, args.limit,
+                                       overrides)
+                runs = sweep.Runs()
+                total += len(runs)
+                print(f"{suite.name}:{set_name}: {len(runs)} runs "
+                      f"({args.split} split, seed {sweep.seed}), all valid")
+                for line in suite.Describe(set_name):
+                    print(f"    {line}")
+        print(f"{total} runs; output: {out}")
+        return 0
+    try:
+        report = RunValidate(selection, out, split=args.split,
+                             workers=args.workers, scheduler=args.scheduler,
+                             overrides=overrides, limit=args.limit,
+                             progress=not args.no_progress,
+                             retry_failed=args.retry_failed,
+                             compare_dir=args.compare)
+    except WorkerStartError as e:
+        print(f"cpg-drake validate: error: {e}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    except KeyboardInterrupt:
+        print(f"cpg-drake validate: interrupted; the report in {out} has "
+              f"the runs that finished; run the same command again to "
+              f"resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"{args.split} split: success rate (successes/completed) "
+          f"[95% Wilson interval]")
+    for line in FormatSummaryLines(report):
+        print(line)
+    compare = report.get("compare")
+    if compare:
+        t = compare["total"]
+        print(f"compared with {args.compare}: {t['matched']} matched runs, "
+              f"{t['success_to_failure']} success -> failure, "
+              f"{t['failure_to_success']} failure -> success")
+        for name, c in compare["sets"].items():
+            for f in c["flipped"]:
+                print(f"  {name} sample {f['sample']}: "
+                      f"{f['flip'].replace('_', ' ')}")
+    print(f"  wrote {out / REPORT_MD}, {out / REPORT_JSON} and "
+          f"{out / 'figures'}/")
+    return EXIT_RUN_FAILED if report["total"]["errors"] else 0
+
+
+def _CheckPoolArgs(args) -> None:
+    if args.workers is not None and args.workers < 0:
+        raise CliError(f"--workers must be >= 0, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        raise CliError("use --workers (local pool) or --scheduler (Dask), "
+                       "not both")
+    if getattr(args, "limit", None) is not None and args.limit < 1:
+        raise CliError(f"--limit must be >= 1, got {args.limit}")
+
+
+def _AddPoolArgs(p, what: str) -> None:
+    p.add_argument("--workers", type=int, metavar="N",
+                   help=f"local worker processes for {what}, an integer "
+                        f">= 0; 0 runs in this process, one run after "
+                        f"another (default: the CPUs this process may use, "
+                        f"at most one per run; not with --scheduler)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="the address of a running Dask scheduler, e.g. "
+                        "tcp://host:8786, to run on its workers (needs the "
+                        "dask extra; default: none, the local pool)")
+
+
+def _AddValidateParser(sub) -> None:
+    from cpg_drake.studies.validate import SPLITS
+    p = sub.add_parser(
+        "validate", help="success rates with 95%% intervals on the "
+                         "robustness suites",
+        description="Runs the robustness suites (models/suites/; the format "
+                    "is in the cpg_drake.studies.validate docstring) set by "
+                    "set through the sweep runner (resumable: DIR/runs/"
+                    "<suite>/<set>/results.jsonl) and writes DIR/report.md, "
+                    "report.json, figures/ and failures/ (the scenario of "
+                    "each failure).")
+    p.add_argument("suites", nargs="*", metavar="SUITE",
+                   help="a shipped suite (flat, push, rock_bars, slope), a "
+                        "suite file, or SUITE:SET[,SET...] for some of its "
+                        "sets (default: every shipped suite, all sets)")
+    p.add_argument("--split", default="validation", choices=SPLITS,
+                   help="which split to run: validation (cases the gains "
+                        "were not tuned on) or tuning (default validation)")
+    _AddPoolArgs(p, "the runs")
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/validate; "
+                        "out/validate-tuning for the tuning split; with "
+                        "--overrides, -<hash of the overrides> appended)")
+    p.add_argument("--compare", metavar="BASELINE_DIR",
+                   help="another validate output directory (same split) to "
+                        "compare with: lists the runs that flipped between "
+                        "success and failure, with counts per set "
+                        "(default: none)")
+    p.add_argument("--overrides", metavar="YAML",
+                   help="scenario YAML applied to every run, as text (e.g. "
+                        "'{duration_s: 0.5}') or the path of a .yaml file "
+                        "(e.g. a tune's best.yaml) (default: none)")
+    p.add_argument("--limit", type=int, metavar="K",
+                   help="at most K runs per set, the first K of the split, "
+                        "an integer >= 1, for smoke checks (default: all)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run failed and crashed runs again (default: off, "
+                        "they count as done)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="resolve and validate every run, list the sets, "
+                        "their factors and the output directory, run "
+                        "nothing (default: off)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bars on stderr (default: a tqdm bar "
+                        "per set)")
+    p.set_defaults(func=_Validate)
+
+
 def _AddScenarioArgs(p):
     p.add_argument("--scenario", metavar="NAME",
                    help="a named scenario of models/scenarios.yaml "
@@ -578,6 +715,7 @@ def MakeParser() -> argparse.ArgumentParser:
     p.set_defaults(func=_Gaits)
 
     _AddSweepParser(sub)
+    _AddValidateParser(sub)
     return parser
 
 
