@@ -476,6 +476,113 @@ def _Validate(args) -> int:
     return EXIT_RUN_FAILED if report["total"]["errors"] else 0
 
 
+def _Tune(args) -> int:
+    from cpg_drake.studies.sweep.backends import WorkerStartError
+    from cpg_drake.studies.tune import DefaultTuneDir, FindTune, RunTune
+    from cpg_drake.studies.validate import FormatRate, ReadOverrides
+
+    _CheckPoolArgs(args)
+    if args.trials is not None and args.trials < 1:
+        raise CliError(f"--trials must be >= 1, got {args.trials}")
+    tune = FindTune(args.tune_file)
+    overrides = ReadOverrides(args.overrides)
+    out = Path(args.out) if args.out else DefaultTuneDir(tune.name,
+                                                         overrides,
+                                                         args.limit)
+    try:
+        report = RunTune(tune, out, trials=args.trials, workers=args.workers,
+                         scheduler=args.scheduler, storage=args.storage,
+                         sampler=args.sampler, seed=args.seed,
+                         limit=args.limit, overrides=overrides,
+                         progress=not args.no_progress,
+                         validate=not args.no_validate)
+    except WorkerStartError as e:
+        print(f"cpg-drake tune: error: {e}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    except KeyboardInterrupt:
+        print(f"cpg-drake tune: interrupted; the study and the recorded "
+              f"runs are kept in {out}; run the same command again to "
+              f"resume (the interrupted trial is run again)",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    best = report["best"]
+    print(f"{tune.name}: {report['trials_complete']} trials; best trial "
+          f"{best['number']}, objective {best['value']:.4f} (tuning split)"
+          + (f"; the defaults (trial {report['defaults_trial']['number']}): "
+             f"{report['defaults_trial']['value']:.4f}"
+             if report.get("defaults_trial") else ""))
+    for path, value in best["params"].items():
+        print(f"  {path}: {value!r} (default "
+              f"{report['default_values'].get(path)!r})")
+    validation = report.get("validation")
+    if validation:
+        print("validation split, success rate (successes/completed) [95% "
+              "Wilson interval]: defaults -> best")
+        for label, v in validation["sets"].items():
+            print(f"  {label}: {FormatRate(v['defaults'])} -> "
+                  f"{FormatRate(v['best'])}; flips: "
+                  f"{v['flips']['success_to_failure']} success -> failure, "
+                  f"{v['flips']['failure_to_success']} failure -> success")
+    print(f"  wrote {report['best_yaml']}, {report['report_md']}"
+          + "".join(f", {path}" for name, path in report["plots"].items()
+                    if not name.endswith("_error")))
+    return 0
+
+
+def _AddTuneParser(sub) -> None:
+    from cpg_drake.studies.tune import SAMPLERS
+    p = sub.add_parser(
+        "tune", help="optimise gains with Optuna on the suites' tuning "
+                     "split",
+        description="Searches the scenario fields of a tune file "
+                    "(models/tune/; the format is in the "
+                    "cpg_drake.studies.tune docstring) with Optuna, scoring "
+                    "each trial on the tuning split of its suite sets; the "
+                    "study lives in DIR/study.db (resumable; several "
+                    "processes may share it). When the study has its "
+                    "trials, writes DIR/best.yaml, Optuna's plots and "
+                    "DIR/tune_report.md with the best parameters and the "
+                    "defaults on the validation split.")
+    p.add_argument("tune_file", metavar="TUNE.yaml",
+                   help="a shipped tune file by name (reflex_gains) or the "
+                        "path of one")
+    p.add_argument("--trials", type=int, metavar="N",
+                   help="the study's total of completed trials, >= 1: a "
+                        "study that has them runs no more (default: the "
+                        "tune file's trials)")
+    _AddPoolArgs(p, "each trial's runs")
+    p.add_argument("--storage", metavar="URL",
+                   help="an Optuna storage URL, e.g. sqlite:///study.db or "
+                        "postgresql://user@host/db, to share one study "
+                        "between processes (default sqlite:///DIR/study.db)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/tune/<name>; with "
+                        "--overrides or --limit, -<hash of them> appended)")
+    p.add_argument("--sampler", choices=SAMPLERS,
+                   help="Optuna's sampler: tpe or cmaes (default: the tune "
+                        "file's, else tpe)")
+    p.add_argument("--seed", type=int, metavar="S",
+                   help="the sampler's seed, an integer: the same seed "
+                        "proposes the same trials (default: the tune "
+                        "file's, else 0)")
+    p.add_argument("--limit", type=int, metavar="K",
+                   help="at most K runs per suite set, tuning and "
+                        "validation alike, an integer >= 1, for smoke "
+                        "checks (default: all)")
+    p.add_argument("--overrides", metavar="YAML",
+                   help="scenario YAML applied to every run (tuning and "
+                        "validation), as text (e.g. '{duration_s: 0.5}') "
+                        "or the path of a .yaml file (default: none)")
+    p.add_argument("--no-validate", action="store_true",
+                   help="skip the validation split at the end, e.g. in all "
+                        "but one of several processes sharing a study "
+                        "(default: off, validate)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar on stderr (default: a tqdm bar "
+                        "of the trials)")
+    p.set_defaults(func=_Tune)
+
+
 def _CheckPoolArgs(args) -> None:
     if args.workers is not None and args.workers < 0:
         raise CliError(f"--workers must be >= 0, got {args.workers}")
@@ -716,6 +823,7 @@ def MakeParser() -> argparse.ArgumentParser:
 
     _AddSweepParser(sub)
     _AddValidateParser(sub)
+    _AddTuneParser(sub)
     return parser
 
 

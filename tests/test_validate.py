@@ -457,7 +457,7 @@ def test_validate_module_imports_downward():
     import ast
     import cpg_drake
     root = Path(cpg_drake.__file__).parent
-    for name in ("validate.py",):
+    for name in ("validate.py", "tune.py"):
         tree = ast.parse((root / "studies" / name).read_text())
         modules = {n.module for n in ast.walk(tree)
                    if isinstance(n, ast.ImportFrom) and n.module}
