@@ -502,8 +502,8 @@ def _Tune(args) -> int:
     except KeyboardInterrupt:
         print(f"cpg-drake tune: interrupted; the study and the recorded "
               f"runs are kept in {out}; run the same command again to "
-              f"resume (the interrupted trial is run again)",
-              file=sys.stderr)
+              f"resume (an interrupted trial is run again, from the runs "
+              f"it had recorded)", file=sys.stderr)
         return EXIT_INTERRUPTED
     best = report["best"]
     print(f"{tune.name}: {report['trials_complete']} trials; best trial "

@@ -18,7 +18,8 @@ from cpg_drake.cli import main as Cli
 from cpg_drake.studies import validate
 from cpg_drake.studies.validate import (SPLITS, CompareReports,
                                         DefaultValidateDir, FindSuite,
-                                        LoadReport, ParseSelection,
+                                        LoadReport, OverlappingOverrides,
+                                        ParseSelection,
                                         ParseSuite, ReadOverrides, RunScore,
                                         RunValidate, ShippedSuiteNames,
                                         SplitOverlap, SplitSetSeed,
@@ -257,6 +258,11 @@ def test_selection_and_overrides(tmp_path):
     assert ReadOverrides(None) is None and ReadOverrides("{}") is None
     with pytest.raises(ValueError, match="mapping"):
         ReadOverrides("[1]")
+    sides = FindSuite("push").SetSweep("sides")
+    assert OverlappingOverrides({"pushes": [{"time_s": 0.1}]}, sides) == []
+    assert OverlappingOverrides({"pushes": [{}], "speed_mps": 0.5},
+                                FindSuite("push").SetSweep("speed")) == [
+        "speed_mps"]
     a = DefaultValidateDir("validation", None)
     assert a == Path("out/validate")
     assert DefaultValidateDir("tuning", None) == Path("out/validate-tuning")

@@ -92,6 +92,7 @@ import hashlib
 import json
 import math
 import shutil
+import sys
 import typing
 import warnings
 from pathlib import Path
@@ -720,8 +721,10 @@ def SplitOverlap(suite: Suite, set_name: str,
 
 
 def OverlappingOverrides(overrides: dict, sweep: Sweep) -> typing.List[str]:
-    """The sampled fields of ``sweep`` that ``overrides`` also sets (the
-    sampled values win there)."""
+    """The sampled fields of ``sweep`` that ``overrides`` also sets, or
+    sets a part of (the sampled values win there). Overrides of a whole
+    list or mapping that holds a sampled field (``pushes: [...]``) are
+    not counted: the field is sampled on top of them, as intended."""
     leaves = []
 
     def Walk(node, prefix):
@@ -733,7 +736,8 @@ def OverlappingOverrides(overrides: dict, sweep: Sweep) -> typing.List[str]:
                 leaves.append(tokens)
     Walk(overrides or {}, ())
     return [f.path for f in sweep.fields
-            if any(_Overlap(f.tokens, leaf) for leaf in leaves)]
+            if any(len(leaf) >= len(f.tokens) and
+                   leaf[:len(f.tokens)] == f.tokens for leaf in leaves)]
 
 
 def DefaultValidateDir(split: str = DEFAULT_SPLIT,
@@ -820,9 +824,9 @@ def RunValidate(selection, out_dir=None, split: str = DEFAULT_SPLIT,
         for set_name in set_names:
             sweep = suite.SetSweep(set_name, split, limit, overrides)
             for path in OverlappingOverrides(overrides, sweep):
-                warnings.warn(f"{suite.name}:{set_name} samples {path!r}, "
-                              f"which the overrides also set; the sampled "
-                              f"values win", stacklevel=2)
+                print(f"warning: {suite.name}:{set_name} samples {path!r}, "
+                      f"which the overrides also set; the sampled values "
+                      f"win", file=sys.stderr)
             sweep.Runs()  # fails fast, before anything is simulated
             planned.append((suite, set_name, sweep))
     done = {}
@@ -1084,11 +1088,13 @@ def WriteReport(report: dict, out_dir, title: typing.Optional[str] = None
                           ignore_errors=True)
             for failure in set_data["failures"]:
                 path = _FailureFile(out, suite_name, set_name, failure)
+                kind = ("failed" if failure["status"] == STATUS_OK else
+                        f"error ({failure['status']})")
                 header = (f"# {suite_name}:{set_name} ({report['split']} "
                           f"split), sample {failure['sample']}, run "
                           f"{failure['run_id']}\n# point: "
                           f"{FormatPoint(failure.get('point') or {})}\n"
-                          f"# {failure['status']}: {failure['reason']}\n"
+                          f"# {kind}: {failure['reason']}\n"
                           f"# rerun: {ReproduceCommand(path)}\n")
                 WriteTextAtomic(path, header + (failure.get("scenario_yaml")
                                                 or ""))
@@ -1141,7 +1147,7 @@ def FormatReport(report: dict, out: Path,
              f"* written: {report['written']}",
              f"* overrides on every run: "
              f"`{json.dumps(report['overrides'])}`",
-             f"* runs per set: " + (f"at most {report['limit']} (--limit)"
+             "* runs per set: " + (f"at most {report['limit']} (--limit)"
                                     if report.get("limit") else
                                     "all of the split"),
              "* success rate: successes over the completed runs (status "
