@@ -788,7 +788,6 @@ def RunTune(tune: Tune, out_dir=None, trials: typing.Optional[int] = None,
         KeyboardInterrupt: stopped; the study and the recorded runs stay.
     """
     import optuna
-    from optuna.trial import TrialState
     budget = tune.trials if trials is None else trials
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ValueError(f"trials must be an integer >= 1, got {budget!r}")
@@ -807,7 +806,20 @@ def RunTune(tune: Tune, out_dir=None, trials: typing.Optional[int] = None,
     CheckParams(tune, base)
     for entry in tune.objective:  # fails fast, before any trial
         entry.suite.SetSweep(entry.set_name, "tuning", limit, base).Runs()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    verbosity = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # (the bar)
+    try:
+        return _RunStudy(tune, out, url, budget, kind, seed, base, limit,
+                         workers, scheduler, progress, run_fn, validate)
+    finally:
+        optuna.logging.set_verbosity(verbosity)
+
+
+def _RunStudy(tune, out, url, budget, kind, seed, base, limit, workers,
+              scheduler, progress, run_fn, validate) -> dict:
+    """RunTune's study loop and result."""
+    import optuna
+    from optuna.trial import TrialState
     study = OpenStudy(tune, url, Fingerprint(tune, base, limit))
     if tune.enqueue_defaults and not study.get_trials(deepcopy=False):
         defaults = {path: value for path, value in DefaultValues(tune).items()

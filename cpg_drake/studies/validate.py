@@ -166,7 +166,8 @@ def RunScore(record: dict, weights: typing.Optional[dict] = None) -> float:
       / ``fall.max_tilt_deg`` clipped to [0, 1];
 
     with ``weights`` (default ``DEFAULT_SCORE_WEIGHTS``: 1, 0.5, 0.5). A run
-    that did not complete (failed or crashed) scores 0.
+    that did not complete (failed or crashed) scores 0; a missing progress
+    ratio or attitude (not measured) counts 0.
     """
     weights = dict(DEFAULT_SCORE_WEIGHTS if weights is None else weights)
     total = sum(weights.values())
