@@ -119,3 +119,22 @@ def test_target_trajectory():
     d = TargetTrajectory(np.array([0.0, 0.25]), (0, 0.5, 0.5, 0), 1.0)
     np.testing.assert_allclose(d[0], [1, -1, -1, 1, 0, 0, 0, 0], atol=1e-12)
     np.testing.assert_allclose(d[1], [0, 0, 0, 0, 1, -1, -1, 1], atol=1e-12)
+
+
+def test_unit_multipliers_show_the_oscillator_phases_need_the_coupling():
+    """The paper's oscillators are independent clocks: a leg's phase shift
+    is neutral (multiplier 1). The inter-leg coupling of the contact-driven
+    phase makes it decay as exp(-k T)."""
+    from cpg_drake.cpg.stability import UnitFloquetMultipliers
+    net = LoadGaitNetwork("trot", "trained", 0.5)
+    free = np.abs(UnitFloquetMultipliers(net, 2.0, 0.0, period=0.5,
+                                         transient_periods=6,
+                                         steps_per_period=300))
+    np.testing.assert_allclose(free[:4], 1.0, atol=1e-6)
+    assert free[4] < 0.1                      # the regulated network
+    coupled = np.abs(UnitFloquetMultipliers(net, 2.0, 4.0, period=0.5,
+                                            transient_periods=6,
+                                            steps_per_period=300))
+    assert coupled[0] == pytest.approx(1.0, abs=1e-6)   # the common phase
+    np.testing.assert_allclose(coupled[1:4], np.exp(-4.0 * 0.5), rtol=1e-3)
+    assert np.all(coupled[4:] < 0.1)

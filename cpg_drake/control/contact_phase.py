@@ -23,8 +23,6 @@ Everything it holds (each leg's hold timer and whether it has landed in
 the current stance) is discrete state, changed at the controller rate.
 """
 
-import math
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -33,13 +31,7 @@ from cpg_drake.control.reflex_config import ContactPhaseConfig
 from cpg_drake.control.state_analysis import InitialAnalysis
 from cpg_drake.cpg.gaits import NUM_LEGS
 from cpg_drake.cpg.kernel import BlendAt, TargetsLayout, TargetsSize
-
-TWO_PI = 2.0 * math.pi
-
-
-def WrapPi(a):
-    """Angles wrapped to [-π, π)."""
-    return (np.asarray(a) + math.pi) % TWO_PI - math.pi
+from cpg_drake.cpg.phase_coupling import TWO_PI, PhaseCoupling
 
 
 class ContactPhaseFeedback(LeafSystem):
@@ -92,12 +84,9 @@ class ContactPhaseFeedback(LeafSystem):
             analysis.stance_fraction < c.late_window) & (held < c.max_hold_s)
         u[waiting] = -c.hold_factor * omega
         held = np.where(swing, 0.0, held + waiting * self._dt)
-        # Coupling of the relative phases (the circular mean of the legs'
-        # phases less their offsets is the common one).
-        relative = TWO_PI * (analysis.phase - offsets)
-        common = math.atan2(np.mean(np.sin(relative)),
-                            np.mean(np.cos(relative)))
-        u += c.coupling_per_s * WrapPi(common - relative)
+        # The gait's phase relations (cpg_drake.cpg.phase_coupling).
+        u += PhaseCoupling(TWO_PI * analysis.phase, offsets,
+                           c.coupling_per_s)
         return u, landed, held
 
     def _Update(self, context, discrete_state):

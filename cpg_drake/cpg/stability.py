@@ -176,6 +176,60 @@ def RegulatedFloquetMultipliers(network: RecurrentNetwork, regulation: float,
     return mult[np.argsort(-np.abs(mult))]
 
 
+def UnitFloquetMultipliers(network: RecurrentNetwork, regulation: float,
+                           coupling_per_s: float = 0.0,
+                           period: float | None = None,
+                           phase_offsets=None, transient_periods: int = 20,
+                           steps_per_period: int = 2000) -> np.ndarray:
+    """Multipliers of a whole CpgUnit's cycle: the 8 neurons regulated by
+    Eq. 5 toward the legs' oscillators, and the 4 oscillator phases ψ_i
+    with the inter-leg coupling of ``cpg_drake.cpg.phase_coupling`` (0:
+    the paper's independent clocks).
+
+    The 12-dimensional system is autonomous, so one multiplier is 1 (the
+    common phase). Without coupling three more are 1: a shift of one leg's
+    oscillator phase stays (the gait's phase relations are neutral, not
+    restored); with coupling k they are about exp(-k T).
+    """
+    from cpg_drake.cpg.phase_coupling import PhaseCoupling
+    T = network.period if period is None else period
+    offsets = np.asarray(network.phase_offsets if phase_offsets is None
+                         else phase_offsets, dtype=float)
+    omega = 2.0 * np.pi / T
+    mask = np.zeros(NUM_NEURONS)
+    mask[:4] = 1.0
+
+    def f(t, z):
+        x, psi = z[:NUM_NEURONS], z[NUM_NEURONS:]
+        R = np.zeros(NUM_NEURONS)
+        R[:4] = regulation * (np.cos(psi) - x[:4])
+        xdot = network.Derivatives(x, R, T)
+        psidot = omega + PhaseCoupling(psi, offsets, coupling_per_s)
+        return np.concatenate([xdot, psidot])
+
+    def J(t, z, h=1e-6):
+        n = z.size
+        out = np.empty((n, n))
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = h
+            out[:, k] = (f(t, z + e) - f(t, z - e)) / (2 * h)
+        return out
+
+    psi0 = 2.0 * np.pi * offsets
+    z = np.concatenate([np.cos(psi0), np.sin(psi0), psi0])
+    dt = T / steps_per_period
+    for k in range(transient_periods * steps_per_period):
+        k1 = f(0, z)
+        k2 = f(0, z + dt / 2 * k1)
+        k3 = f(0, z + dt / 2 * k2)
+        k4 = f(0, z + dt * k3)
+        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    M = _Monodromy(f, J, z, T, steps_per_period)
+    mult = np.linalg.eigvals(M)
+    return mult[np.argsort(-np.abs(mult))]
+
+
 def _Monodromy(f, J, x0, period, steps, t0=0.0):
     n = x0.size
     dt = period / steps

@@ -1,0 +1,36 @@
+"""The coupling that holds the legs' oscillator phases to the gait's phase
+relations (beyond the paper).
+
+In the paper's CPG the legs' linear oscillators are independent clocks:
+the Eq. 5 regulation ties the network to them, but nothing ties them to
+each other, so a shift of one leg's phase (which sensory feedback makes,
+``cpg_drake.control.contact_phase``) would stay. This coupling pulls each
+leg's phase ψ_i toward the phase the gait's offsets give it relative to the
+others,
+
+    u_i = k · wrap(ψ̄ - (ψ_i - 2π f_i)),   ψ̄ = circmean_j (ψ_j - 2π f_j),
+
+a Kuramoto-style term on the legs' relative phases that leaves their
+common phase (the gait's clock) free.
+"""
+
+import math
+
+import numpy as np
+
+TWO_PI = 2.0 * math.pi
+
+
+def WrapPi(a):
+    """Angles wrapped to [-π, π)."""
+    return (np.asarray(a) + math.pi) % TWO_PI - math.pi
+
+
+def PhaseCoupling(phases_rad, offsets, gain: float) -> np.ndarray:
+    """u_i (rad/s) for leg phases ψ_i (rad) and the gait's offsets f_i
+    (fractions of the period)."""
+    relative = np.asarray(phases_rad, dtype=float) - TWO_PI * np.asarray(
+        offsets, dtype=float)
+    common = math.atan2(float(np.mean(np.sin(relative))),
+                        float(np.mean(np.cos(relative))))
+    return gain * WrapPi(common - relative)
