@@ -38,7 +38,8 @@ def _Perturb(args) -> int:
     from cpg_drake.io import WriteJsonAtomic
     from cpg_drake.cpg.network import AppendixBPreset
     from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
-    from cpg_drake.cpg.perturbation import (PerturbationConfig,
+    from cpg_drake.cpg.perturbation import (CASES, PHASE_CASE,
+                                            PerturbationConfig,
                                             RunPerturbationExperiment)
     from cpg_drake.viz.plotting import PlotPerturbation
 
@@ -52,8 +53,10 @@ def _Perturb(args) -> int:
                        phase_offsets=gait.phase_offsets,
                        regulation_gain=args.regulation_gain,
                        reflex_gain_floor=0.05)
-    config = PerturbationConfig(impact_width_s=args.impact_width)
-    metrics, runs = RunPerturbationExperiment(params, config)
+    config = PerturbationConfig(impact_width_s=args.impact_width,
+                                phase_coupling_per_s=args.phase_coupling)
+    cases = CASES + ((PHASE_CASE,) if args.phase_case else ())
+    metrics, runs = RunPerturbationExperiment(params, config, cases)
     metrics["network"] = args.network
     metrics["gait"] = gait.name
     metrics["target_max_recovery_periods"] = 1.5
@@ -785,6 +788,14 @@ def MakeParser() -> argparse.ArgumentParser:
                    metavar="S",
                    help="width of the 2000 rad/s impact pulse, in s "
                         "(default 0.001)")
+    p.add_argument("--phase-coupling", type=float, default=0.0,
+                   metavar="K",
+                   help="beyond the paper: the inter-leg phase coupling of "
+                        "the contact-driven phase, in 1/s, >= 0 (default 0, "
+                        "the paper's CPG)")
+    p.add_argument("--phase-case", action="store_true",
+                   help="also kick leg 1's oscillator phase by a quarter "
+                        "period (the case 'phase'; default: off)")
     p.set_defaults(func=_Perturb)
 
     p = sub.add_parser(

@@ -47,3 +47,28 @@ def test_perturb_command_bad_input(capsys):
                  "-1", "--out", "/tmp/never"]) == 2
     err = capsys.readouterr().err
     assert "regulation_gain" in err and "\n" == err[-1]
+
+
+def test_a_phase_kick_is_undone_only_with_the_phase_coupling():
+    """The paper's oscillators are independent clocks: a kick of one leg's
+    phase stays. The contact-driven phase's coupling restores the gait's
+    phase relations."""
+    from cpg_drake.cpg.gaits import GetGait
+    from cpg_drake.cpg.network import AppendixBPreset
+    from cpg_drake.cpg.params import CpgParams
+    from cpg_drake.cpg.perturbation import (PHASE_CASE,
+                                            RunPerturbationExperiment)
+    from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
+    a, b = AppendixBPreset().KneeCoefficients()
+    params = CpgParams(network=LoadGaitNetwork("trot"), a=a, b=b, period=1.0,
+                       phase_offsets=GetGait("trot").phase_offsets,
+                       reflex_gain_floor=0.05)
+    cases = (PHASE_CASE,)
+    free, _ = RunPerturbationExperiment(
+        params, PerturbationConfig(), cases)
+    coupled, _ = RunPerturbationExperiment(
+        params, PerturbationConfig(phase_coupling_per_s=4.0),
+        cases)
+    assert not free["all_recovered"]
+    assert coupled["all_recovered"]
+    assert coupled["cases"][0]["recovery_periods"] < 1.0

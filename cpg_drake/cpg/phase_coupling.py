@@ -17,6 +17,7 @@ common phase (the gait's clock) free.
 import math
 
 import numpy as np
+from pydrake.systems.framework import LeafSystem
 
 TWO_PI = 2.0 * math.pi
 
@@ -34,3 +35,35 @@ def PhaseCoupling(phases_rad, offsets, gain: float) -> np.ndarray:
     common = math.atan2(float(np.mean(np.sin(relative))),
                         float(np.mean(np.cos(relative))))
     return gain * WrapPi(common - relative)
+
+
+class LegPhaseCoupling(LeafSystem):
+    """``PhaseCoupling`` as a system, for a CpgUnit alone (e.g. the Fig. 3
+    experiment with the coupling on): the unit's ``phase`` in, its
+    ``phase_feedback`` out. (In the walking diagram the contact-driven
+    phase adds the same coupling to its contact rules.)
+
+    .. pydrake_system::
+
+        name: LegPhaseCoupling
+        input_ports:
+        - phase
+        output_ports:
+        - phase_feedback
+
+    Ports:
+        phase (4): the legs' phases in [0, 1) (a CpgUnit's ``phase``).
+        phase_feedback (4): u_i (rad/s).
+    """
+
+    def __init__(self, phase_offsets, gain: float):
+        super().__init__()
+        self._offsets = np.asarray(phase_offsets, dtype=float)
+        self._gain = float(gain)
+        self._phase_port = self.DeclareVectorInputPort("phase", 4)
+        self.DeclareVectorOutputPort("phase_feedback", 4, self._CalcFeedback)
+
+    def _CalcFeedback(self, context, output):
+        phase = self._phase_port.Eval(context)
+        output.SetFromVector(PhaseCoupling(TWO_PI * phase, self._offsets,
+                                           self._gain))

@@ -71,12 +71,13 @@ def PlotPerturbation(runs, metrics, path, config=None):
     import matplotlib
 
     from cpg_drake.cpg.gaits import LEGS, NUM_LEGS
-    from cpg_drake.cpg.perturbation import CASES, PerturbationConfig
+    from cpg_drake.cpg.perturbation import PerturbationConfig
 
     config = config or PerturbationConfig()
     t, ref, _, _ = runs["unperturbed"]
-    fig = NewFigure(figsize=(10, 2.1 * len(CASES)))
-    axes = fig.subplots(len(CASES), 1, sharex=True)
+    rows = len(metrics["cases"])
+    fig = NewFigure(figsize=(10, 2.1 * rows))
+    axes = fig.subplots(rows, 1, sharex=True)
     colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, case_metrics in zip(axes, metrics["cases"]):
         case = case_metrics["name"]
