@@ -441,7 +441,7 @@ def _Validate(args) -> int:
                 total += len(runs)
                 print(f"{suite.name}:{set_name}: {len(runs)} runs "
                       f"({args.split} split, seed {sweep.seed}), all valid")
-                for line in suite.Describe(set_name):
+                for line in suite.Describe(set_name, args.split):
                     print(f"    {line}")
         print(f"{total} runs; output: {out}")
         return 0

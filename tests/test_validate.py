@@ -472,3 +472,12 @@ def test_validate_module_imports_downward():
         for path in (root / layer).rglob("*.py"):
             assert "cpg_drake.studies" not in path.read_text(), path
     assert validate.__doc__ and "Suite file format" in validate.__doc__
+
+
+def test_the_dry_run_describes_each_split_with_its_own_seed_range():
+    from cpg_drake.studies.validate import FindSuite
+    suite = FindSuite("rock_bars")
+    tuning = suite.Describe("bars_2_6", "tuning")
+    validation = suite.Describe("bars_2_6", "validation")
+    assert any("[10000, 19999]" in line for line in tuning)
+    assert any("[20000, 29999]" in line for line in validation)

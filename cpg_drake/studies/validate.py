@@ -401,9 +401,11 @@ class Suite:
                              f"its sets are {list(self.sets)}")
         return self.sets[set_name]
 
-    def Describe(self, set_name: str) -> typing.List[str]:
-        """One line per field of a set: ``path: uniform in [lo, hi]``."""
-        sweep = self.SetSweep(set_name, SPLITS[0], limit=1)
+    def Describe(self, set_name: str,
+                 split: str = DEFAULT_SPLIT) -> typing.List[str]:
+        """One line per field of a set in a split: ``path: uniform in
+        [lo, hi]``."""
+        sweep = self.SetSweep(set_name, split, limit=1)
         return [f"{f.path}: {f.Describe()}" for f in sweep.fields]
 
 
