@@ -4,6 +4,11 @@
     commands ─> cpg_commander ─ targets ─> cpg_{joint} ×4 ─> plant PD
         supervisor ─ stride_adjustment ─┘       ^ reflex
     plant ─> sensors ─> state_analysis ─> reflexes ─> reflex_sum
+
+With ``cpg.model: hopf`` one ``HopfCpg`` (``hopf_cpg``) takes the place of
+the four units: the commander's four targets and its k vector in, the
+reflex sum (16) and the phase feedback in, the 32 desired states out into
+the same command layout.
 """
 
 import dataclasses
@@ -17,7 +22,7 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 from cpg_drake.control.commands import CommandEvent, CommandSource
 from cpg_drake.control.contact_phase import ContactPhaseFeedback
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
-                                             MakeCpgParams)
+                                             MakeCpgParams, MakeHopfParams)
 from cpg_drake.control.reflex_config import ReflexConfig
 from cpg_drake.control.foot_offsets import FootOffsetReflex
 from cpg_drake.control.foot_placement import FootPlacementReflex
@@ -31,8 +36,10 @@ from cpg_drake.control.state_analysis import StateAnalysisObserver
 from cpg_drake.control.supervisor import (HeadingConfig, SpeedControlConfig,
                                           WalkingSupervisor)
 from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.cpg.hopf import HopfCpg, HopfParams
 from cpg_drake.cpg.params import CpgParams
 from cpg_drake.cpg.unit import CpgUnit
+from cpg_drake.robot.klibrary import LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES, QuadrupedIndices, RobotConfig
 
 
@@ -41,17 +48,50 @@ class CpgController:
     """The CPG side of the controller.
 
     Attributes:
-        units: CpgUnit per joint type, in JOINT_TYPES order (``cpg_<joint>``).
+        units: CpgUnit per joint type, in JOINT_TYPES order (``cpg_<joint>``);
+            empty with the Hopf model.
         commander: The ``CpgCommander`` that loads their targets.
         commands: The ``CommandSource`` of the run-time commands.
         joint_command: The system whose output is the 16 commanded joint
             angles then the 16 rates, [joint type, leg] layout.
+        hopf: The ``HopfCpg`` (``hopf_cpg``) in place of the units, or None.
     """
 
     units: list
     commander: CpgCommander
     commands: CommandSource
     joint_command: object
+    hopf: typing.Optional[HopfCpg] = None
+
+    @property
+    def model(self) -> str:
+        """"tran2009" (the paper's units) or "hopf"."""
+        return "hopf" if self.hopf is not None else "tran2009"
+
+    @property
+    def num_harmonics(self) -> int:
+        """N of the joint patterns."""
+        return (self.hopf or self.units[0]).num_harmonics
+
+    def get_phase_output_port(self):
+        """The gait phase of each leg in [0, 1) (touchdown at 0): the hip
+        roll unit's, or the Hopf system's."""
+        return (self.hopf or self.units[0]).get_phase_output_port()
+
+    def ReflexTimeConstant(self) -> float:
+        """1/λ of the reflex response (the hip roll unit's, which the Hopf
+        system shares)."""
+        return (self.hopf or self.units[0]).ReflexTimeConstant()
+
+    def CommandedPositions(self, root_context) -> np.ndarray:
+        """The commanded joint angles (4 joint types, 4 legs) in
+        ``root_context``."""
+        if self.hopf is not None:
+            return self.hopf.get_position_output_port().Eval(
+                self.hopf.GetMyContextFromRoot(root_context)).reshape(
+                    len(JOINT_TYPES), NUM_LEGS)
+        return np.array([unit.get_position_output_port().Eval(
+            unit.GetMyContextFromRoot(root_context)) for unit in self.units])
 
 
 def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
@@ -82,14 +122,43 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
     for k, unit in enumerate(units):
         builder.Connect(unit.get_desired_state_output_port(),
                         stacked.get_input_port(k))
-    per_unit = _CommandLayout(len(units))
+    command = _ConnectDesiredStates(builder, plant, indices,
+                                    stacked.get_output_port(), robot_config)
+    return units, command
+
+
+def AddHopfCpg(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
+               params: typing.Sequence[CpgParams], hopf_params: HopfParams,
+               robot_config: typing.Optional[RobotConfig] = None):
+    """Adds one HopfCpg (``hopf_cpg``) for the four joint types and wires
+    its desired states (32, the layout of the units' stacked ports) into
+    the plant as ``AddCpgUnits`` does.
+
+    Returns:
+        (hopf, joint_command), as ``AddCpgUnits``.
+    """
+    if len(params) != len(JOINT_TYPES):
+        raise ValueError(f"AddHopfCpg needs one CpgParams per joint type "
+                         f"{JOINT_TYPES}, got {len(params)}")
+    hopf = builder.AddNamedSystem("hopf_cpg", HopfCpg(params, hopf_params))
+    command = _ConnectDesiredStates(builder, plant, indices,
+                                    hopf.get_desired_state_output_port(),
+                                    robot_config)
+    return hopf, command
+
+
+def _ConnectDesiredStates(builder, plant, indices, stacked, robot_config):
+    """The stacked [θ; θ̇] of the four joint types into the plant (PD in SAP,
+    or a PidController); returns the ``cpg_joint_command`` system."""
+    num_units = len(JOINT_TYPES)
+    per_unit = _CommandLayout(num_units)
     command = builder.AddNamedSystem("cpg_joint_command",
                                      MatrixGain(per_unit))
-    builder.Connect(stacked.get_output_port(), command.get_input_port())
+    builder.Connect(stacked, command.get_input_port())
     to_actuators = builder.AddNamedSystem(
         "command_to_actuator_order",
         MatrixGain(indices.DesiredStateGain() @ per_unit))
-    builder.Connect(stacked.get_output_port(), to_actuators.get_input_port())
+    builder.Connect(stacked, to_actuators.get_input_port())
     if robot_config is None or robot_config.pd_controlled:
         # SAP applies the actuators' PD gains implicitly, inside the solve.
         builder.Connect(to_actuators.get_output_port(),
@@ -109,7 +178,7 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                         pid.get_input_port_desired_state())
         builder.Connect(pid.get_output_port_control(),
                         plant.get_actuation_input_port(indices.model))
-    return units, command
+    return command
 
 
 def _CommandLayout(num_units: int) -> np.ndarray:
@@ -133,7 +202,8 @@ def AddCpgController(builder: DiagramBuilder, plant,
                      update_period_s: typing.Optional[float] = None,
                      stride_transition_s: float = 0.2) -> CpgController:
     """Adds the command source, the CpgCommander and the four CpgUnits
-    driving the plant (§III-A).
+    driving the plant (§III-A), or with ``config.model`` "hopf" the
+    HopfCpg in their place.
 
     The units are built with the k-library coefficients at the commanded
     speed (so κ_i = a_1i, Eq. 4 exactly, where the robot walks); the
@@ -146,22 +216,38 @@ def AddCpgController(builder: DiagramBuilder, plant,
             commander looks at its stride adjustment then).
     """
     params = MakeCpgParams(config, speed_mps)
-    units, joint_command = AddCpgUnits(builder, plant, indices, params,
-                                       robot_config)
+    gaits = [c.gait for c in commands if c.gait]
+    hopf = None
+    units = []
+    if config.model == "hopf":
+        hopf_params = MakeHopfParams(
+            config, params, {g: LoadKLibrary(g).duty_factor
+                             for g in (config.gait, *gaits)})
+        hopf, joint_command = AddHopfCpg(builder, plant, indices, params,
+                                         hopf_params, robot_config)
+    else:
+        units, joint_command = AddCpgUnits(builder, plant, indices, params,
+                                           robot_config)
     source = builder.AddNamedSystem(
         "commands", CommandSource(config.gait, speed_mps, commands))
     commander = builder.AddNamedSystem("cpg_commander", CpgCommander(
-        config, params, speed_mps, gaits=[c.gait for c in commands if c.gait],
+        config, params, speed_mps, gaits=gaits,
         update_period_s=update_period_s,
         command_times=source.command_times,
         stride_transition_s=stride_transition_s))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
+    if hopf is not None:
+        for k in range(len(JOINT_TYPES)):
+            builder.Connect(commander.get_targets_output_port(k),
+                            hopf.get_targets_input_port(k))
+        builder.Connect(commander.get_k_vector_output_port(),
+                        hopf.get_k_vector_input_port())
     for k, unit in enumerate(units):
         builder.Connect(commander.get_targets_output_port(k),
                         unit.get_targets_input_port())
     return CpgController(units=units, commander=commander, commands=source,
-                         joint_command=joint_command)
+                         joint_command=joint_command, hopf=hopf)
 
 
 @dataclasses.dataclass
@@ -218,19 +304,18 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
     """Adds the state-analysis observer, the three reflex modules of the
     paper and the enabled foot-offset modules (posture, foot placement,
     stumble correction, with their ``FootOffsetReflex``), and connects the
-    sum to every CpgUnit's ``reflex`` input.
+    sum to every CpgUnit's ``reflex`` input (or the HopfCpg's).
 
     The observer reads the sensors as a robot would: joint angles and
     rates, body roll-pitch-yaw, body acceleration and foot contact forces,
     plus the CPG's gait phase.
     """
-    units = cpg.units
     observer = builder.AddNamedSystem(
         "state_analysis", StateAnalysisObserver(config, duty_factor))
     for name in ("joint_state", "body_pose_rpy", "body_velocity",
                  "body_acceleration", "foot_forces"):
         builder.Connect(sensors.Port(name), observer.GetInputPort(name))
-    builder.Connect(units[0].get_phase_output_port(),
+    builder.Connect(cpg.get_phase_output_port(),
                     observer.GetInputPort("gait_phase"))
     cap = config.max_joint_rate_rad_s
     reflexes = {
@@ -257,8 +342,8 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
         offsets = builder.AddNamedSystem("foot_offset_reflex",
                                          FootOffsetReflex(
                                              len(offset_modules),
-                                             1.0 / units[0]
-                                             .ReflexTimeConstant(), cap))
+                                             1.0 / cpg.ReflexTimeConstant(),
+                                             cap))
         builder.Connect(observer.GetOutputPort("state_analysis"),
                         offsets.GetInputPort("state_analysis"))
         for n, (name, module) in enumerate(offset_modules.items()):
@@ -279,24 +364,30 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
                             reflex.GetInputPort("state_analysis"))
         builder.Connect(reflex.GetOutputPort("reflex"),
                         total.get_input_port(n))
-    split = builder.AddNamedSystem("reflex_per_joint_type",
-                                   Demultiplexer(4 * NUM_LEGS, NUM_LEGS))
-    builder.Connect(total.get_total_output_port(), split.get_input_port())
-    for k, unit in enumerate(units):
-        builder.Connect(split.get_output_port(k),
-                        unit.get_reflex_input_port())
+    if cpg.hopf is not None:
+        # The Hopf system takes the 16 rates in the sum's layout.
+        builder.Connect(total.get_total_output_port(),
+                        cpg.hopf.get_reflex_input_port())
+    else:
+        split = builder.AddNamedSystem("reflex_per_joint_type",
+                                       Demultiplexer(4 * NUM_LEGS, NUM_LEGS))
+        builder.Connect(total.get_total_output_port(),
+                        split.get_input_port())
+        for k, unit in enumerate(cpg.units):
+            builder.Connect(split.get_output_port(k),
+                            unit.get_reflex_input_port())
     phase_feedback = None
     if config.contact_phase.enabled:
         phase_feedback = builder.AddNamedSystem(
             "contact_phase", ContactPhaseFeedback(
-                config.contact_phase, rate, units[0].num_harmonics))
+                config.contact_phase, rate, cpg.num_harmonics))
         builder.Connect(observer.GetOutputPort("state_analysis"),
                         phase_feedback.GetInputPort("state_analysis"))
         builder.Connect(cpg.commander.get_targets_output_port(0),
                         phase_feedback.GetInputPort("targets"))
-        for unit in units:
+        for system in ([cpg.hopf] if cpg.hopf is not None else cpg.units):
             builder.Connect(phase_feedback.GetOutputPort("phase_feedback"),
-                            unit.get_phase_feedback_input_port())
+                            system.get_phase_feedback_input_port())
     return ReflexController(observer=observer, reflexes=reflexes,
                             total=total, offset_modules=offset_modules,
                             phase_feedback=phase_feedback)

@@ -31,11 +31,12 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from cpg_drake.control.commands import GAIT_NAMES, GaitIndex, GaitName
-from cpg_drake.cpg.gaits import GetGait
+from cpg_drake.cpg.gaits import GAITS, GetGait
+from cpg_drake.cpg.hopf import HopfParams, ReflexRate
 from cpg_drake.cpg.params import (CpgParams, MakeTargets, PackNetwork,
                                   Retarget, StackedCoefficients)
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
-from cpg_drake.robot.klibrary import KLibrary, LoadKLibrary
+from cpg_drake.robot.klibrary import GAIT_MOTIONS, KLibrary, LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES
 from cpg_drake.config_fields import Field, ValidateFields
 
@@ -45,6 +46,28 @@ RIGHT_LEGS = [1, 3]
 
 # Far beyond any run: a periodic event with this period fires once.
 _ONCE = 1e9
+
+# The CPG models a scenario can run (``CpgConfig.model``).
+CPG_MODELS = ("tran2009", "hopf")
+
+
+@dataclasses.dataclass
+class HopfConfig:
+    """The Hopf oscillators of ``cpg.model: hopf`` (``cpg_drake.cpg.hopf``,
+    docs/hopf.md); the patterns, the period, the leg offsets and the reflex
+    rate are the paper's units'."""
+
+    coupling: float = Field(1.0, "w, the phase coupling of every pair of "
+                            "legs", unit="1/s", ge=0)
+    convergence: float = Field(50.0, "α of the amplitude equation",
+                               unit="1/s", gt=0)
+    duty_rate_per_s: float = Field(6.0, "k of the duty factor's critically "
+                                   "damped filter on a gait change (95% in "
+                                   "4.7/k)", gt=0)
+
+    def Validate(self, prefix: str = "cpg.hopf") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
 
 
 @dataclasses.dataclass
@@ -56,6 +79,9 @@ class CpgConfig:
     the neurons' unit cycle.
     """
 
+    model: str = Field("tran2009", "the CPG model: the paper's four units "
+                       "(tran2009) or coupled Hopf oscillators on the same "
+                       "patterns (hopf, docs/hopf.md)", choices=CPG_MODELS)
     gait: str = Field("trot", "the Table I gait", choices=GAIT_NAMES)
     network: str = Field("trained", "the shipped RTRL network or the "
                          "constructed one", choices=("trained", "constructed"))
@@ -71,6 +97,8 @@ class CpgConfig:
     interpolate_library: bool = Field(True, "interpolate between k-library "
                                       "entries (false: the nearest, as in "
                                       "the paper)")
+    hopf: HopfConfig = Field(factory=HopfConfig, doc="the Hopf oscillators "
+                             "(with model: hopf)")
 
     def Validate(self, prefix: str = "cpg") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``);
@@ -112,6 +140,26 @@ def MakeCpgParams(config: CpgConfig, speed: float,
                       regulation_gain=config.regulation_gain,
                       reflex_gain_floor=config.reflex_gain_floor)
             for k in range(len(JOINT_TYPES))]
+
+
+def MakeHopfParams(config: CpgConfig, params: typing.Sequence[CpgParams],
+                   duty_factors: typing.Optional[dict] = None) -> HopfParams:
+    """The Hopf oscillators' parameters for ``config`` (``config.hopf``):
+    the duty factor of ``config.gait``'s k-library at start, every gait's
+    (``duty_factors`` by gait name, e.g. the commander's libraries',
+    otherwise ``GAIT_MOTIONS``'), and the reflex rate λ of the paper's
+    units built with ``params``."""
+    duty_factors = dict(duty_factors or {})
+    gait = GetGait(config.gait).name
+    if gait not in duty_factors:
+        duty_factors[gait] = LoadKLibrary(gait).duty_factor
+    duties = tuple(float(duty_factors.get(g, GAIT_MOTIONS[g].duty_factor))
+                   for g in GAITS)
+    return HopfParams(duty_factor=duty_factors[gait],
+                      reflex_rate_per_s=ReflexRate(params[0]),
+                      convergence=config.hopf.convergence,
+                      coupling=config.hopf.coupling, duty_factors=duties,
+                      duty_rate_per_s=config.hopf.duty_rate_per_s)
 
 
 class CpgCommander(LeafSystem):

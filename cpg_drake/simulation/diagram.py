@@ -10,6 +10,10 @@ reflexes, Figs. 4-5), the supervisor, the fall detector and loggers.
             └─> state_analysis ─> rpy_balance, collision, body_balance
                                   └─> reflex_sum ─> reflex_per_joint_type
 
+With ``cpg.model: hopf`` one ``hopf_cpg`` (``cpg_drake.cpg.hopf``) replaces
+the four units, wired the same way (the reflex sum straight into it), and
+its state is logged (``hopf_state``) instead of the neurons.
+
 Everything that changes during a run is in the diagram's Context, and the
 default context is the scenario's initial state (the robot standing in the
 CPG's first pose, the start-up ramp and the command schedule armed), so
@@ -66,8 +70,14 @@ class QuadrupedDiagram:
 
     @property
     def units(self) -> list:
-        """The four CpgUnits, in JOINT_TYPES order."""
+        """The four CpgUnits, in JOINT_TYPES order (empty with the Hopf
+        model)."""
         return self.cpg.units
+
+    @property
+    def hopf(self):
+        """The HopfCpg, or None (``cpg.model: tran2009``)."""
+        return self.cpg.hopf
 
     @property
     def commander(self):
@@ -103,9 +113,9 @@ def _SetDefaultStance(built: QuadrupedDiagram, scenario) -> None:
     SetStandingState(plant, plant_context, hip_height=built.design.hip_height_m,
                      x=x0, y=y0, ground_z=ground, model=built.indices.model)
     q = plant.GetPositions(plant_context).copy()
-    for k, unit in enumerate(built.units):
-        q[built.indices.q_index[k]] = unit.get_position_output_port().Eval(
-            unit.GetMyContextFromRoot(context))
+    commanded = built.cpg.CommandedPositions(context)
+    for k in range(len(JOINT_TYPES)):
+        q[built.indices.q_index[k]] = commanded[k]
     plant.SetDefaultPositions(q)
 
 
@@ -149,6 +159,10 @@ def _AddLoggers(builder, built_parts, scenario) -> dict:
     for joint, unit in zip(JOINT_TYPES, cpg.units):
         loggers[f"neurons_{joint}"] = LogVectorOutput(
             unit.get_neurons_output_port(), builder, dt)
+    if cpg.hopf is not None:
+        # [r (4); θ (4); reflex offsets (16); β; β̇].
+        loggers["hopf_state"] = LogVectorOutput(
+            cpg.hopf.get_cpg_state_output_port(), builder, dt)
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     return loggers
