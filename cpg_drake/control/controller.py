@@ -98,7 +98,7 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                 params: typing.Sequence[CpgParams],
                 robot_config: typing.Optional[RobotConfig] = None):
     """Adds one CpgUnit per joint type and wires their outputs into the
-    plant's desired-state input port.
+    plant's desired-state input port (``plant`` None: the CPG alone).
 
     With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
     commands go through a PidController to the actuation input instead.
@@ -149,12 +149,15 @@ def AddHopfCpg(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
 
 def _ConnectDesiredStates(builder, plant, indices, stacked, robot_config):
     """The stacked [θ; θ̇] of the four joint types into the plant (PD in SAP,
-    or a PidController); returns the ``cpg_joint_command`` system."""
+    or a PidController; no plant: the CPG alone); returns the
+    ``cpg_joint_command`` system."""
     num_units = len(JOINT_TYPES)
     per_unit = _CommandLayout(num_units)
     command = builder.AddNamedSystem("cpg_joint_command",
                                      MatrixGain(per_unit))
     builder.Connect(stacked, command.get_input_port())
+    if plant is None:
+        return command
     to_actuators = builder.AddNamedSystem(
         "command_to_actuator_order",
         MatrixGain(indices.DesiredStateGain() @ per_unit))
@@ -203,7 +206,8 @@ def AddCpgController(builder: DiagramBuilder, plant,
                      stride_transition_s: float = 0.2) -> CpgController:
     """Adds the command source, the CpgCommander and the four CpgUnits
     driving the plant (§III-A), or with ``config.model`` "hopf" the
-    HopfCpg in their place.
+    HopfCpg in their place (``plant`` and ``indices`` None: the CPG alone,
+    its commands on ``joint_command``).
 
     The units are built with the k-library coefficients at the commanded
     speed (so κ_i = a_1i, Eq. 4 exactly, where the robot walks); the

@@ -57,8 +57,11 @@ class HopfConfig:
     docs/hopf.md); the patterns, the period, the leg offsets and the reflex
     rate are the paper's units'."""
 
-    coupling: float = Field(1.0, "w, the phase coupling of every pair of "
-                            "legs", unit="1/s", ge=0)
+    coupling: float = Field(0.25, "w, the phase coupling of every pair of "
+                            "legs (stronger: faster gait transitions, but "
+                            "the phase lags drift further from Table I "
+                            "when the duty factor is not 0.5)", unit="1/s",
+                            ge=0)
     convergence: float = Field(50.0, "α of the amplitude equation",
                                unit="1/s", gt=0)
     duty_rate_per_s: float = Field(6.0, "k of the duty factor's critically "

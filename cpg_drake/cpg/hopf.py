@@ -26,7 +26,18 @@ The gait phase s_i in [0, 1) (touchdown at 0, stance for s < β; the
     s = β + (1 - β) θ / π          for θ in [0, π)    (swing),
 
 so on the free limit cycle s advances at 1/T and s_i - s_j keeps the gait's
-offsets. Every joint command is the k-library Fourier pattern of the
+offsets. The system integrates the same equations in that coordinate,
+ψ_i = 2π s_i (θ_i = G(ψ_i) the inverse map, ``AngleFromPhase``):
+
+    ψ̇_i = ω + (ω / ω_i) Σ_{j≠i} r_j w sin(θ_j - θ_i - Φ_ij) + u_i,
+
+because 2π ds/dθ = ω / ω_i. In θ the switch of ω_i at touchdown and
+lift-off is a jump of the rate that an explicit integrator at the plant's
+1 ms step carries past the switch (an error of up to (ω_swing - ω_stance)
+× 1 ms in θ at every switch: 0.0025 of a cycle for the walk); in ψ only
+the small coupling term switches.
+
+Every joint command is the k-library Fourier pattern of the
 paper's units evaluated at that phase (so the foot paths and the IK are the
 same, and only the rhythm generator differs), its oscillating part scaled
 by the amplitude ρ_i = r_i / √μ (1 on the cycle), plus a reflex offset:
@@ -47,13 +58,14 @@ coupling, which is how a gait transition happens) and ω from the network
 block (W, α, τ of the paper's network are ignored). The duty factor β is
 not in the targets: it follows the gait of the commander's ``k_vector``
 through a critically damped second-order filter (its state is part of the
-system's, so β and the joint commands stay C¹ through a gait change).
+system's, so β stays C¹ through a gait change; the gait phases ψ do not
+move with it, the Hopf angles θ = G(ψ) do).
 
 Beyond CPG-RL, for the §II-C experiment only: the ``oscillator_input``
 port takes the Fig. 3 kicks, in rad/s, into each oscillator's Cartesian
-coordinate X_i = r_i cos 2π s_i, the coordinate that neuron i of the
-paper's network holds on its cycle (x_i = cos φ_1i): Ẋ_i += p_i, i.e.
-ṙ_i += p_i cos 2π s_i and 2π ṡ_i += -p_i sin 2π s_i / r_i.
+coordinate X_i = r_i cos ψ_i, the coordinate that neuron i of the paper's
+network holds on its cycle (x_i = cos φ_1i): Ẋ_i += p_i, i.e.
+ṙ_i += p_i cos ψ_i and ψ̇_i += -p_i sin ψ_i / r_i.
 
 The arithmetic is one compiled kernel (``EvaluateHopf``, numba), the same
 evaluation for the derivatives and the commands.
@@ -76,10 +88,11 @@ from cpg_drake.cpg.params import CpgParams, MakeTargets
 NUM_JOINT_TYPES = 4
 JOINT_TYPE_NAMES = ("hip_roll", "hip_pitch", "knee", "ankle")
 NUM_JOINTS = NUM_JOINT_TYPES * NUM_LEGS
-# State: r (4), θ (4), Δ (16, [joint type, leg]), β, β̇.
+# State: r (4), ψ (4, the gait phases 2π s, unwrapped), Δ (16, [joint
+# type, leg]), β, β̇.
 R0 = 0
-THETA0 = R0 + NUM_LEGS
-DELTA0 = THETA0 + NUM_LEGS
+PSI0 = R0 + NUM_LEGS
+DELTA0 = PSI0 + NUM_LEGS
 BETA0 = DELTA0 + NUM_JOINTS
 STATE_SIZE = BETA0 + 2
 # The kernel's scalar parameters: μ, α, w, λ, k_β, β at start.
@@ -98,7 +111,11 @@ class HopfParams:
             fades (the paper's units': ``ReflexRate``).
         mu: μ; the amplitude on the limit cycle is √μ.
         convergence: α of the amplitude equation (1/s).
-        coupling: w, the coupling weight of every pair of legs (1/s).
+        coupling: w, the coupling weight of every pair of legs (1/s). With
+            β ≠ 0.5 the constant biases Φ_ij cannot hold on the designed
+            cycle (the legs' θ-lags wobble as ω_i switches), so a stronger
+            coupling pulls the gait phases off Table I's lags: 0.25 keeps
+            the walk's (β = 0.75) within 10°; see docs/hopf.md.
         duty_factors: β of each gait of Table I, in ``GAITS`` order, for a
             gait the ``k_vector`` input commands; empty: β stays at
             ``duty_factor``.
@@ -110,7 +127,7 @@ class HopfParams:
     reflex_rate_per_s: float
     mu: float = 1.0
     convergence: float = 50.0
-    coupling: float = 1.0
+    coupling: float = 0.25
     duty_factors: tuple = ()
     duty_rate_per_s: float = 6.0
 
@@ -169,12 +186,11 @@ def AngleFromPhase(phase, duty_factor):
 
 
 def InitialHopfState(params: HopfParams, phase_offsets) -> np.ndarray:
-    """The state on the limit cycle at t = 0: r = √μ, gait phase s_i = f_i,
-    no reflex offset, β at rest."""
+    """The state on the limit cycle at t = 0: r = √μ, gait phase s_i = f_i
+    (ψ_i = 2π f_i), no reflex offset, β at rest."""
     z = np.zeros(STATE_SIZE)
     z[R0:R0 + NUM_LEGS] = math.sqrt(params.mu)
-    z[THETA0:THETA0 + NUM_LEGS] = AngleFromPhase(phase_offsets,
-                                                 params.duty_factor)
+    z[PSI0:PSI0 + NUM_LEGS] = _TWO_PI * np.asarray(phase_offsets, float)
     z[BETA0] = params.duty_factor
     return z
 
@@ -209,7 +225,7 @@ def EvaluateHopf(t, z, reflex, feedback, kick, P0, P1, P2, P3, prm, duties,
 
     Args:
         t: Time (s).
-        z: State [r (4); θ (4); Δ (16); β; β̇].
+        z: State [r (4); ψ (4); Δ (16); β; β̇].
         reflex: Reflex joint rates (16, [joint type, leg]), rad/s.
         feedback: Phase feedback u_i (4), rad/s of the gait phase.
         kick: Oscillator input p_i (4), rad/s into X_i = r_i cos 2π s_i.
@@ -245,8 +261,6 @@ def EvaluateHopf(t, z, reflex, feedback, kick, P0, P1, P2, P3, prm, duties,
     rates[BETA0] = beta_dot
     rates[BETA0 + 1] = kb * kb * (beta_target - beta_raw) - 2.0 * kb * beta_dot
     beta = min(max(beta_raw, _BETA_MIN), _BETA_MAX)
-    if beta != beta_raw:
-        beta_dot = 0.0
     N = int(P0[0])
     m = N + 1
     nc = 2 * NUM_LEGS * m
@@ -258,47 +272,39 @@ def EvaluateHopf(t, z, reflex, feedback, kick, P0, P1, P2, P3, prm, duties,
     kernel._BlendAt(P0, o_f, NUM_LEGS, t, off, doff)
     omega, _ = _BlendOne(P0, o_n, kernel.NETWORK_SIZE,
                          kernel.NETWORK_SIZE - 1, t)
-    omega_stance = omega / (2.0 * beta)
-    omega_swing = omega / (2.0 * (1.0 - beta))
     root_mu = math.sqrt(mu)
-    s = np.empty(NUM_LEGS)
-    s_dot = np.empty(NUM_LEGS)
+    theta = np.empty(NUM_LEGS)
+    scale = np.empty(NUM_LEGS)
+    for i in range(NUM_LEGS):
+        # θ_i = G(ψ_i): the Hopf angle of the gait phase; ω / ω_i =
+        # 2π ds/dθ, the factor from θ-rates to ψ-rates.
+        si = (z[PSI0 + i] / (2.0 * math.pi)) % 1.0
+        if si < beta:
+            theta[i] = math.pi + math.pi * si / beta
+            scale[i] = 2.0 * beta
+        else:
+            theta[i] = math.pi * (si - beta) / (1.0 - beta)
+            scale[i] = 2.0 * (1.0 - beta)
+    psi_dot = np.empty(NUM_LEGS)
     rho = np.empty(NUM_LEGS)
     rho_dot = np.empty(NUM_LEGS)
     for i in range(NUM_LEGS):
         r = z[R0 + i]
-        th = z[THETA0 + i]
-        thm = th % (2.0 * math.pi)
-        if thm > 0.0 and thm < math.pi:
-            omega_i = omega_swing
-            si = beta + (1.0 - beta) * thm / math.pi
-            ds_dth = (1.0 - beta) / math.pi
-            ds_dbeta = 1.0 - thm / math.pi
-        else:
-            if thm < math.pi:
-                thm += 2.0 * math.pi
-            omega_i = omega_stance
-            si = beta * (thm - math.pi) / math.pi
-            ds_dth = beta / math.pi
-            ds_dbeta = (thm - math.pi) / math.pi
-        theta_dot = omega_i
+        psi = z[PSI0 + i]
+        coupling = 0.0
         for j in range(NUM_LEGS):
             if j != i:
                 bias = 2.0 * math.pi * (off[j] - off[i])
-                theta_dot += z[R0 + j] * w * math.sin(
-                    z[THETA0 + j] - th - bias)
-        if omega > 0.0:
-            theta_dot += omega_i / omega * feedback[i]
-        psi = 2.0 * math.pi * si
+                coupling += z[R0 + j] * w * math.sin(
+                    theta[j] - theta[i] - bias)
+        # θ̇_i = ω_i + coupling + (ω_i / ω) u_i, in ψ: ω + (ω / ω_i)
+        # coupling + u_i; the kick enters X = r cos ψ.
+        dpsi = omega + scale[i] * coupling + feedback[i] - kick[i] * \
+            math.sin(psi) / max(r, 1e-3)
         r_dot = alpha * (mu - r * r) * r + kick[i] * math.cos(psi)
-        # The kick's phase part, -p sin ψ / r in ψ, is -p sin ψ / (2π r
-        # ds/dθ) in θ.
-        theta_dot -= kick[i] * math.sin(psi) / (
-            2.0 * math.pi * max(r, 1e-3) * ds_dth)
         rates[R0 + i] = r_dot
-        rates[THETA0 + i] = theta_dot
-        s[i] = si
-        s_dot[i] = ds_dth * theta_dot + ds_dbeta * beta_dot
+        rates[PSI0 + i] = dpsi
+        psi_dot[i] = dpsi
         rho[i] = r / root_mu
         rho_dot[i] = r_dot / root_mu
     b0 = NUM_LEGS * m
@@ -315,8 +321,7 @@ def EvaluateHopf(t, z, reflex, feedback, kick, P0, P1, P2, P3, prm, duties,
             P = P3
         moving = kernel._BlendAt(P, o_c, nc, t, coef, dcoef)
         for i in range(NUM_LEGS):
-            psi = 2.0 * math.pi * s[i]
-            psi_dot = 2.0 * math.pi * s_dot[i]
+            psi = z[PSI0 + i]
             wave = 0.0
             wave_dot = 0.0
             extra = 0.0
@@ -326,7 +331,7 @@ def EvaluateHopf(t, z, reflex, feedback, kick, P0, P1, P2, P3, prm, duties,
                 A = coef[i * m + n]
                 B = coef[b0 + i * m + n]
                 wave += A * c + B * sn
-                wave_dot += n * psi_dot * (B * c - A * sn)
+                wave_dot += n * psi_dot[i] * (B * c - A * sn)
                 if moving:
                     extra += dcoef[i * m + n] * c + dcoef[b0 + i * m + n] * sn
             q = k * NUM_LEGS + i
@@ -421,7 +426,8 @@ class HopfCpg(LeafSystem):
         position (16): the commanded angles, [joint type, leg].
         phase (4): each leg's gait phase s_i in [0, 1) (touchdown at 0,
             stance for s < β).
-        cpg_state (``STATE_SIZE``): [r (4); θ (4); Δ (16); β; β̇].
+        cpg_state (``STATE_SIZE``): [r (4); ψ (4, unwrapped); Δ (16); β;
+            β̇].
 
     Its default state is on the limit cycle at t = 0 with the gait phases
     at the leg offsets.
@@ -540,10 +546,16 @@ class HopfCpg(LeafSystem):
         return context.get_continuous_state_vector().CopyToVector()[
             R0:R0 + NUM_LEGS]
 
-    def Angles(self, context) -> np.ndarray:
-        """θ_i of each leg (rad, unwrapped)."""
+    def GaitPhases(self, context) -> np.ndarray:
+        """ψ_i = 2π s_i of each leg (rad, unwrapped; the state)."""
         return context.get_continuous_state_vector().CopyToVector()[
-            THETA0:THETA0 + NUM_LEGS]
+            PSI0:PSI0 + NUM_LEGS]
+
+    def Angles(self, context) -> np.ndarray:
+        """θ_i of each leg, the Hopf angle in [0, 2π) (``AngleFromPhase``
+        of the gait phase)."""
+        return AngleFromPhase(self.GaitPhases(context) / _TWO_PI,
+                              self.DutyFactor(context))
 
     def DutyFactor(self, context) -> float:
         """β in force."""
@@ -590,10 +602,9 @@ class HopfCpg(LeafSystem):
         output.SetFromVector(stacked[:, 0, :].reshape(-1))
 
     def _CalcPhase(self, context, output):
-        z = context.get_continuous_state_vector().CopyToVector()
-        beta = float(np.clip(z[BETA0], _BETA_MIN, _BETA_MAX))
-        output.SetFromVector(PhaseFromAngle(z[THETA0:THETA0 + NUM_LEGS],
-                                            beta))
+        psi = context.get_continuous_state_vector().CopyToVector()[
+            PSI0:PSI0 + NUM_LEGS]
+        output.SetFromVector(np.mod(psi / _TWO_PI, 1.0))
 
     def _CalcState(self, context, output):
         output.SetFromVector(

@@ -160,7 +160,7 @@ def _AddLoggers(builder, built_parts, scenario) -> dict:
         loggers[f"neurons_{joint}"] = LogVectorOutput(
             unit.get_neurons_output_port(), builder, dt)
     if cpg.hopf is not None:
-        # [r (4); θ (4); reflex offsets (16); β; β̇].
+        # [r (4); ψ (4); reflex offsets (16); β; β̇].
         loggers["hopf_state"] = LogVectorOutput(
             cpg.hopf.get_cpg_state_output_port(), builder, dt)
     for name, logger in loggers.items():
