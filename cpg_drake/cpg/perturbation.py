@@ -7,6 +7,21 @@ about 2000 into neuron 1 at t = 2 s, a constant -20 into neuron 2, a ramp of
 ẋ_i += p, and apply it through the unit's ``reflex`` port as r_i = κ_i p
 (see ``cpg_drake.cpg.unit``). The impact is a rectangular pulse of
 ``impact_width_s`` (1 ms by default, one plant step: Δx_1 ≈ 2).
+
+The same kicks drive the Hopf CPG (``model="hopf"``, ``cpg_drake.cpg.hopf``)
+through its ``oscillator_input``: p into neuron i is p into oscillator i's
+Cartesian coordinate X_i = r_i cos ψ_i, the coordinate neuron i holds on
+its cycle (x_i = cos φ_1i), so Ẋ_i += p: ṙ_i += p cos ψ_i, ψ̇_i += -p sin
+ψ_i / r_i. Its four oscillators drive the four knees (the App. B patterns,
+β = 0.5 since the paper gives no duty factor for them).
+
+Recovery is measured twice: to the unperturbed output (the paper's
+measure), and to the cycle, against the unperturbed output shifted by the
+common phase shift the kicks left (the circular mean of the legs' phase
+changes at the end). The paper's units keep their phase (the linear
+oscillators are a clock the Eq. 5 regulation ties the network to), so both
+are the same for them; a Hopf network has no clock, and a kick may leave a
+lasting common phase shift, harmless to a gait.
 """
 
 from __future__ import annotations
@@ -24,6 +39,11 @@ from cpg_drake.cpg.params import CpgParams, NeuronGains
 from cpg_drake.cpg.unit import CpgUnit
 from cpg_drake.cpg.fourier import FourierSeries
 from cpg_drake.cpg.gaits import NUM_LEGS
+from cpg_drake.cpg.hopf import HopfCpg, HopfParams, ReflexRate
+
+MODELS = ("tran2009", "hopf")
+# The knee's rows in the Hopf system's 16 positions ([joint type, leg]).
+_HOPF_KNEE = slice(2 * NUM_LEGS, 3 * NUM_LEGS)
 
 
 @dataclasses.dataclass
@@ -78,11 +98,22 @@ def InputEnd(case: str, config: PerturbationConfig) -> float:
     return end
 
 
+def DefaultHopfParams(params: CpgParams) -> HopfParams:
+    """The Hopf CPG of the experiment: β = 0.5, λ of the unit, the other
+    parameters at their defaults."""
+    return HopfParams(duty_factor=0.5, reflex_rate_per_s=ReflexRate(params))
+
+
 def MakePerturbationDiagram(params: CpgParams, case: str | None,
-                            config: PerturbationConfig):
-    """A CpgUnit driven by the §II-C inputs; returns (diagram, unit, logs)."""
+                            config: PerturbationConfig,
+                            model: str = "tran2009",
+                            hopf_params: HopfParams | None = None):
+    """A CpgUnit (or, ``model="hopf"``, a HopfCpg whose knees run
+    ``params``) driven by the §II-C inputs; returns (diagram, system,
+    logs)."""
+    if model not in MODELS:
+        raise ValueError(f"Unknown CPG model {model!r}; use one of {MODELS}")
     builder = DiagramBuilder()
-    unit = builder.AddNamedSystem("cpg_unit", CpgUnit(params, "knee"))
     dt = config.sample_dt
     breaks = np.arange(0.0, config.duration_s + 2 * dt, dt)
     if case is None:
@@ -92,26 +123,42 @@ def MakePerturbationDiagram(params: CpgParams, case: str | None,
     source = builder.AddNamedSystem(
         "neuron_input", TrajectorySource(
             PiecewisePolynomial.ZeroOrderHold(breaks, samples)))
-    kappa = NeuronGains(params.a[:, 1], params.reflex_gain_floor)
-    to_reflex = builder.AddNamedSystem("neuron_to_joint_rate",
-                                       MatrixGain(np.diag(kappa)))
-    builder.Connect(source.get_output_port(), to_reflex.get_input_port())
-    builder.Connect(to_reflex.get_output_port(),
-                    unit.get_reflex_input_port())
-    logs = {
-        "position": LogVectorOutput(unit.get_position_output_port(),
-                                    builder, dt),
-        "neurons": LogVectorOutput(unit.get_neurons_output_port(), builder,
-                                   dt),
-        "input": LogVectorOutput(source.get_output_port(), builder, dt),
-    }
+    if model == "hopf":
+        system = builder.AddNamedSystem("hopf_cpg", HopfCpg(
+            [params] * 4, hopf_params or DefaultHopfParams(params)))
+        builder.Connect(source.get_output_port(),
+                        system.get_oscillator_input_port())
+        logs = {
+            "position": LogVectorOutput(system.get_position_output_port(),
+                                        builder, dt),
+            "neurons": LogVectorOutput(system.get_cpg_state_output_port(),
+                                       builder, dt),
+        }
+    else:
+        system = builder.AddNamedSystem("cpg_unit", CpgUnit(params, "knee"))
+        kappa = NeuronGains(params.a[:, 1], params.reflex_gain_floor)
+        to_reflex = builder.AddNamedSystem("neuron_to_joint_rate",
+                                           MatrixGain(np.diag(kappa)))
+        builder.Connect(source.get_output_port(), to_reflex.get_input_port())
+        builder.Connect(to_reflex.get_output_port(),
+                        system.get_reflex_input_port())
+        logs = {
+            "position": LogVectorOutput(system.get_position_output_port(),
+                                        builder, dt),
+            "neurons": LogVectorOutput(system.get_neurons_output_port(),
+                                       builder, dt),
+        }
+    logs["phase"] = LogVectorOutput(system.get_phase_output_port(), builder,
+                                    dt)
+    logs["input"] = LogVectorOutput(source.get_output_port(), builder, dt)
     diagram = builder.Build()
     diagram.set_name("cpg_perturbation")
-    return diagram, unit, logs
+    return diagram, system, logs
 
 
-def _Run(params, case, config):
-    diagram, unit, logs = MakePerturbationDiagram(params, case, config)
+def _Run(params, case, config, model="tran2009", hopf_params=None):
+    diagram, unit, logs = MakePerturbationDiagram(params, case, config,
+                                                  model, hopf_params)
     simulator = Simulator(diagram)
     # The pulses are step inputs: keep the integrator from stepping over
     # them by bounding the step to the input's sample time.
@@ -120,17 +167,50 @@ def _Run(params, case, config):
     simulator.AdvanceTo(config.duration_s)
     context = simulator.get_context()
     pos = logs["position"].FindLog(context)
-    return (pos.sample_times(), pos.data(),
+    y = pos.data()
+    if model == "hopf":
+        y = y[_HOPF_KNEE]
+    return (pos.sample_times(), y,
             logs["neurons"].FindLog(context).data(),
-            logs["input"].FindLog(context).data())
+            logs["input"].FindLog(context).data(),
+            logs["phase"].FindLog(context).data())
+
+
+def _RecoveryTime(t, y, ref, tol, end, sample_dt):
+    """Time from ``end`` until |y - ref| stays within ``tol`` (every
+    output), and whether it does so 2 periods before the end of the log
+    (``_recovered``, needs the period: see the caller)."""
+    err = np.max(np.abs(y - ref), axis=0)
+    outside = np.flatnonzero((err > tol) & (t >= end))
+    if outside.size == 0:
+        return 0.0, None
+    return float(t[outside[-1]] + sample_dt - end), float(t[outside[-1]])
+
+
+def ShiftedReference(t, ref, shift_s, period):
+    """The unperturbed (periodic) output shifted in time: ref(t + shift),
+    wrapped back by one period where t + shift leaves the log."""
+    ts = np.asarray(t) + shift_s
+    ts = np.where(ts > t[-1], ts - period, ts)
+    ts = np.where(ts < t[0], ts + period, ts)
+    return np.array([np.interp(ts, t, row) for row in ref])
 
 
 def RunPerturbationExperiment(params: CpgParams,
-                              config: PerturbationConfig | None = None):
-    """Runs the unperturbed unit and the five cases; returns metrics, runs."""
+                              config: PerturbationConfig | None = None,
+                              model: str = "tran2009",
+                              hopf_params: HopfParams | None = None):
+    """Runs the unperturbed system and the five cases; returns metrics, runs.
+
+    Args:
+        model: "tran2009" (a CpgUnit) or "hopf" (a HopfCpg, see the module).
+        hopf_params: The Hopf CPG's parameters (default
+            ``DefaultHopfParams``).
+    """
     config = config or PerturbationConfig()
     T = params.period
-    t, ref, ref_x, _ = _Run(params, None, config)
+    t, ref, ref_x, _, ref_phase = _Run(params, None, config, model,
+                                       hopf_params)
     pattern = np.array([
         FourierSeries(params.a[i], params.b[i], T).Evaluate(
             t, params.phase_offsets[i] * T) for i in range(NUM_LEGS)])
@@ -139,19 +219,23 @@ def RunPerturbationExperiment(params: CpgParams,
                                          pattern[:, before]) ** 2)))
     ptp = float(np.max(np.ptp(ref[:, t >= T], axis=1)))
     tol = config.tolerance_fraction * ptp
-    runs = {"unperturbed": (t, ref, ref_x, None), "pattern": pattern}
+    runs = {"unperturbed": (t, ref, ref_x, None), "pattern": pattern,
+            "model": model}
     cases = []
     for case in CASES:
-        tc, y, x, u = _Run(params, case, config)
+        tc, y, x, u, phase = _Run(params, case, config, model, hopf_params)
         end = InputEnd(case, config)
-        err = np.max(np.abs(y - ref), axis=0)
-        outside = np.flatnonzero((err > tol) & (tc >= end))
-        if outside.size == 0:
-            recovery = 0.0
-        else:
-            recovery = float(tc[outside[-1]] + config.sample_dt - end)
-        recovered = bool(outside.size == 0 or
-                         tc[outside[-1]] < tc[-1] - 2 * T)
+        recovery, last = _RecoveryTime(tc, y, ref, tol, end,
+                                       config.sample_dt)
+        recovered = bool(last is None or last < tc[-1] - 2 * T)
+        # The common phase shift the kicks left (cycles): the circular
+        # mean over the legs at the end.
+        change = 2 * np.pi * (phase[:, -1] - ref_phase[:, -1])
+        shift = float(np.arctan2(np.mean(np.sin(change)),
+                                 np.mean(np.cos(change))) / (2 * np.pi))
+        shifted = ShiftedReference(t, ref, shift * T, T)
+        cycle_recovery, cycle_last = _RecoveryTime(tc, y, shifted, tol, end,
+                                                   config.sample_dt)
         max_rate = float(np.max(np.abs(np.diff(y, axis=1))) /
                          config.sample_dt)
         cases.append({
@@ -160,11 +244,17 @@ def RunPerturbationExperiment(params: CpgParams,
             "recovery_time_s": recovery,
             "recovery_periods": recovery / T,
             "recovered": recovered,
+            "phase_shift_cycles": shift,
+            "cycle_recovery_time_s": cycle_recovery,
+            "cycle_recovery_periods": cycle_recovery / T,
+            "cycle_recovered": bool(cycle_last is None or
+                                    cycle_last < tc[-1] - 2 * T),
             "max_deviation_rad": float(np.max(np.abs(y - ref))),
             "max_output_rate_rad_s": max_rate,
         })
         runs[case] = (tc, y, x, u)
     metrics = {
+        "model": model,
         "period_s": T,
         "tolerance_rad": tol,
         "tolerance_fraction_of_peak_to_peak": config.tolerance_fraction,
@@ -174,8 +264,16 @@ def RunPerturbationExperiment(params: CpgParams,
         "steady_state_rmse_rad": steady_rmse,
         "cases": cases,
         "max_recovery_periods": max(c["recovery_periods"] for c in cases),
+        "max_cycle_recovery_periods": max(c["cycle_recovery_periods"]
+                                          for c in cases),
         "all_recovered": all(c["recovered"] for c in cases),
+        "all_cycle_recovered": all(c["cycle_recovered"] for c in cases),
         "unperturbed_max_output_rate_rad_s": float(
             np.max(np.abs(np.diff(ref, axis=1))) / config.sample_dt),
     }
+    if model == "hopf":
+        hp = hopf_params or DefaultHopfParams(params)
+        metrics["hopf"] = {"duty_factor": hp.duty_factor,
+                           "coupling": hp.coupling,
+                           "convergence": hp.convergence, "mu": hp.mu}
     return metrics, runs
