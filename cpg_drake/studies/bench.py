@@ -9,7 +9,8 @@ machine is shared and noisy, so the ratio is the figure that counts):
 2. **floor**: the same plant and terrain replaying the desired joint states
    that (1) logged, through a ``TrajectorySource``, with no Python systems;
 3. **cpg**: the four CpgUnits alone (no plant), reflex inputs at zero, their
-   desired states sampled at the plant's rate.
+   desired states sampled at the plant's rate (with ``cpg.model: hopf`` in
+   the scenario: the HopfCpg alone).
 
 The repeats are interleaved (each repeat times every diagram once, and its
 floor replays that repeat's commands). Reported for each: wall time,
@@ -58,14 +59,25 @@ def MakeReplayDiagram(scenario, t, joint_command):
     return diagram, plant
 
 
-def MakeCpgOnlyDiagram(params, time_step: float = 1e-3):
+def MakeCpgOnlyDiagram(params, time_step: float = 1e-3, hopf_params=None):
     """The four CPG units alone (reflex and targets inputs unconnected:
     zero reflex, their own fixed parameters), their desired states sampled
     every ``time_step`` by a ZeroOrderHold (as the discrete plant samples
-    them)."""
+    them); with ``hopf_params``, the HopfCpg alone instead."""
     from cpg_drake.cpg.unit import CpgUnit
     from cpg_drake.robot.model import JOINT_TYPES
     builder = DiagramBuilder()
+    if hopf_params is not None:
+        from cpg_drake.cpg.hopf import HopfCpg
+        hopf = builder.AddNamedSystem("hopf_cpg",
+                                      HopfCpg(params, hopf_params))
+        sample = builder.AddNamedSystem(
+            "sample", ZeroOrderHold(time_step, 8 * len(JOINT_TYPES)))
+        builder.Connect(hopf.get_desired_state_output_port(),
+                        sample.get_input_port())
+        diagram = builder.Build()
+        diagram.set_name("cpg_only")
+        return diagram
     stacked = builder.AddNamedSystem(
         "cpg_desired_states", Multiplexer([8] * len(JOINT_TYPES)))
     for k, (joint, p) in enumerate(zip(JOINT_TYPES, params)):
@@ -94,13 +106,20 @@ def _TimeAdvance(diagram, scenario, duration, setup=None):
 
 
 def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
-                 repeats: int = 3, progress=None) -> dict:
-    """Times the three diagrams; returns the medians and every sample."""
-    from cpg_drake.control.cpg_commander import MakeCpgParams
+                 repeats: int = 3, progress=None,
+                 scenario_text: str = "{}") -> dict:
+    """Times the three diagrams; returns the medians and every sample.
+
+    Args:
+        scenario_text: YAML applied on top of the named scenario (e.g.
+            ``{cpg: {model: hopf}}``).
+    """
+    from cpg_drake.control.cpg_commander import (MakeCpgParams,
+                                                 MakeHopfParams)
     from cpg_drake.simulation.run import RunScenario
     from cpg_drake.simulation.scenarios import LoadScenario
 
-    scenario = LoadScenario(None, scenario_name)
+    scenario = LoadScenario(None, scenario_name, scenario_text)
     scenario.duration_s = duration
     # The replay needs the commands at every plant step; the other loggers
     # keep their usual period, as in a normal run.
@@ -109,6 +128,8 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
     scenario.output.plot = False
     samples = {"full": [], "floor": [], "cpg": []}
     params = MakeCpgParams(scenario.cpg, scenario.speed_mps)
+    hopf_params = (MakeHopfParams(scenario.cpg, params)
+                   if scenario.cpg.model == "hopf" else None)
     ratios = []
     # Interleaved: each repeat times every diagram once, so a slow spell of
     # the shared machine hits all of them, and each repeat's floor replays
@@ -134,8 +155,9 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
         ratios.append(samples["full"][-1] / samples["floor"][-1])
         if progress:
             progress("floor", n)
-        samples["cpg"].append(_TimeAdvance(MakeCpgOnlyDiagram(params),
-                                           scenario, duration))
+        samples["cpg"].append(_TimeAdvance(
+            MakeCpgOnlyDiagram(params, hopf_params=hopf_params), scenario,
+            duration))
         if progress:
             progress("cpg", n)
     results = {}
@@ -149,6 +171,8 @@ def RunBenchmark(scenario_name: str = "rock_bars", duration: float = 4.0,
         }
     return {
         "scenario": scenario_name,
+        "scenario_text": scenario_text,
+        "cpg_model": scenario.cpg.model,
         "sim_duration_s": duration,
         "repeats": repeats,
         "time_step_s": scenario.plant_config.time_step,
