@@ -300,6 +300,24 @@ def _Ablation(args) -> int:
     return 0
 
 
+def _Compare(args) -> int:
+    from cpg_drake.studies.compare import PARTS, RunComparison
+    if args.workers is not None and args.workers < 0:
+        raise CliError(f"--workers must be >= 0, got {args.workers}")
+    parts = args.parts or list(PARTS)
+    out = Path(args.out or ("out/compare-quick" if args.quick
+                            else "out/compare"))
+    print(f"compare{' --quick' if args.quick else ''}: {', '.join(parts)} "
+          f"into {out}", flush=True)
+    result = RunComparison(out, quick=args.quick, workers=args.workers,
+                           parts=parts, progress=not args.no_progress)
+    print((out / "compare.md").read_text(), end="")
+    for path in [out / "compare.md", out / "compare.json",
+                 *result["figures"]]:
+        print(f"wrote {path}")
+    return 0
+
+
 def _Sweep(args) -> int:
     import yaml
     from cpg_drake.simulation.fields import MergeInto
@@ -504,6 +522,35 @@ def MakeParser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (default: a tqdm bar on stderr)")
     p.set_defaults(func=_Ablation)
+
+    p = sub.add_parser(
+        "compare", help="the paper's CPG against coupled Hopf oscillators",
+        description="Runs both CPG models (cpg.model: tran2009 and hopf) "
+                    "over the same work: the §II-C perturbations, pattern "
+                    "accuracy, gait transitions, the paper's trials, the "
+                    "robustness sweeps and the cost; writes compare.md, "
+                    "compare.json and figures (docs/hopf.md).")
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default out/compare, with "
+                        "--quick out/compare-quick)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes for the robot runs, an "
+                        "integer >= 0; 0 runs them in this process "
+                        "(default: the CPUs this process may use)")
+    p.add_argument("--quick", action="store_true",
+                   help="cut every part down (1 s robot runs, one point "
+                        "per sweep, one 1 s bench repeat): a check in about "
+                        "a minute, not the comparison (default: off, the "
+                        "full comparison, hours of CPU)")
+    p.add_argument("--parts", nargs="+", metavar="PART",
+                   choices=("perturbation", "patterns", "transitions",
+                            "trials", "sweeps", "bench"),
+                   help="run only these parts, of perturbation, patterns, "
+                        "transitions, trials, sweeps, bench (default: all)")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar for the robot runs (default: a "
+                        "tqdm bar on stderr)")
+    p.set_defaults(func=_Compare)
 
     p = sub.add_parser(
         "scenarios", help="list the named scenarios or the scenario fields",

@@ -323,3 +323,114 @@ def test_hopf_params_reject_bad_values():
     assert hp.duty_factor == 0.6 and hp.duty_factors[0] == 0.75
     with pytest.raises(ValueError, match="cpg.model"):
         CpgConfig(model="matsuoka").Validate()
+
+
+# --- On the robot -------------------------------------------------------------
+
+def test_a_plain_simulator_walks_the_trot_with_the_hopf_cpg(tmp_path):
+    """MakeQuadrupedDiagram with cpg.model: hopf, its default context and one
+    AdvanceTo: the trot at 0.5 m/s for 3 s, without falling; and it is the
+    run of ``cpg-drake run``."""
+    from cpg_drake.cli import main
+    from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
+    from cpg_drake.simulation.scenarios import LoadScenario
+    text = "{cpg: {model: hopf}, speed_mps: 0.5, duration_s: 3.0}"
+    scenario = LoadScenario(scenario_text=text)
+    built = MakeQuadrupedDiagram(scenario)
+    assert built.hopf is not None and built.units == []
+    names = {built.diagram.GetSystems()[i].get_name()
+             for i in range(len(built.diagram.GetSystems()))}
+    assert "hopf_cpg" in names and "cpg_knee" not in names
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    status = simulator.AdvanceTo(scenario.duration_s)
+    assert "fell" not in status.message()
+    context = simulator.get_context()
+    assert context.get_time() == pytest.approx(3.0)
+    logs = built.Logs(context)
+    pose = logs["body_pose_rpy"]
+    # The speed ramps up over 1.5 s, then 0.5 m/s: 1.125 m commanded.
+    assert pose[0, -1] > 0.8
+    assert np.max(np.abs(pose[3])) < np.radians(5)
+    assert np.max(np.abs(pose[1])) < 0.1
+    assert logs["hopf_state"].shape[0] == STATE_SIZE
+    assert "neurons_knee" not in logs
+    # The amplitudes stay on the cycle; the phases run at 2 Hz.
+    np.testing.assert_allclose(logs["hopf_state"][R0:R0 + 4], 1.0,
+                               atol=1e-6)
+    # cpg-drake run makes the same run.
+    assert main(["run", "--scenario-text", text, "--out",
+                 str(tmp_path)]) == 0
+    logged = np.load(tmp_path / "logs.npz")["body_pose_rpy"]
+    np.testing.assert_allclose(logged[:2, -1], pose[:2, -1], atol=1e-9)
+
+
+def test_gait_change_on_the_robot_is_continuous_with_the_hopf_cpg():
+    """Trot to walk at 1.5 s: the commander's targets and k vector drive the
+    Hopf system, the joint commands stay continuous, no fall."""
+    from cpg_drake.simulation.run import RunScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
+    scenario = LoadScenario(None, "gait_change", """{
+        cpg: {model: hopf}, duration_s: 4.0,
+        commands: [{time_s: 1.5, gait: walk}],
+        reflexes: {rpy: {enabled: false}, collision: {enabled: false},
+                   body_balance: {enabled: false}},
+        criteria: {min_progress_ratio: 0.0},
+        output: {log_period_s: 0.002}}""")
+    result = RunScenario(scenario)
+    assert not result.metrics["fell"], result.metrics["failure_reason"]
+    commander = result.built.commander
+    context = result.simulator.get_context()
+    assert commander.Gait(commander.GetMyContextFromRoot(context)) == "walk"
+    hopf = result.built.hopf
+    assert hopf.DutyFactor(hopf.GetMyContextFromRoot(context)) == \
+        pytest.approx(0.75, abs=0.01)
+    logs = result.logs
+    t = logs["t"]
+    q, v = logs["joint_command"][:16], logs["joint_command"][16:]
+    steps = np.max(np.abs(np.diff(q, axis=1) - 0.5 * (v[:, 1:] + v[:, :-1])
+                          * np.diff(t)), axis=0)
+    steady = steps[(t[1:] > 1.0) & (t[1:] < 1.5)].max()
+    assert steps[t[1:] > 1.5].max() < max(2 * steady, 1e-3)
+
+
+def test_compare_quick_writes_its_report(tmp_path):
+    """``cpg-drake compare --quick``: every part, cut down, into compare.md,
+    compare.json and the figures."""
+    import json
+
+    from cpg_drake.cli import main
+    from cpg_drake.studies.compare import MODELS, PARTS
+    out = tmp_path / "compare"
+    assert main(["compare", "--quick", "--out", str(out),
+                 "--no-progress"]) == 0
+    result = json.loads((out / "compare.json").read_text())
+    assert result["quick"] and result["parts"] == list(PARTS)
+    for part in PARTS:
+        assert part in result, part
+    for model in MODELS:
+        assert len(result["perturbation"][model]["cases"]) == 5
+        assert result["bench"][model]["full_wall_per_sim_s"] > 0
+        for trial in ("slope_12deg", "push_2000N", "rock_bars"):
+            assert result["trials"][trial][model]["status"] == "ok"
+    # The Hopf model reproduces the App. B pattern (β = 0.5) exactly.
+    app_b = result["patterns"][0]["models"]
+    assert app_b["hopf"]["rmse_rad"] < 1e-9
+    assert app_b["tran2009"]["rmse_rad"] < 5e-3
+    for row in result["transitions"]:
+        for model in MODELS:
+            assert row["models"][model]["max_jump_rad"] < 1e-3
+    for sweep in ("push_sides", "rock_bar_seeds"):
+        for model in MODELS:
+            s = result["sweeps"][sweep][model]
+            assert s["completed"] == 1
+            low, high = s["wilson_95"]
+            assert 0 <= low <= high <= 1
+    # The Hopf side's sweep ran with the overrides.
+    assert result["sweeps"]["push_sides"]["hopf"]["overrides"]["cpg"] == \
+        {"model": "hopf"}
+    md = (out / "compare.md").read_text()
+    assert "Quick check" in md and "| rock_bars |" in md
+    for name in ("perturbation", "patterns", "transitions", "trials",
+                 "robustness"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
