@@ -25,7 +25,7 @@ def _Load(name):
 
 @pytest.mark.parametrize("name", ["build_diagram", "run_scenario",
                                   "train_gait", "profile_controller",
-                                  "bench_in_plant"])
+                                  "bench_in_plant", "hopf_coupling"])
 def test_script_has_usage_docstring_and_help(name, capsys):
     module = _Load(name)
     assert module.__doc__ and f"scripts/{name}.py" in module.__doc__

@@ -80,6 +80,8 @@ class CompareSettings:
         sweep_points: Points of each sweep (None: all).
         sweep_duration_s: Duration of each sweep run (None: the sweep's).
         bench_duration_s, bench_repeats: ``cpg-drake bench``'s.
+        hopf_coupling: The Hopf model's coupling w (None: the scenario
+            default, ``HopfConfig.coupling``).
     """
 
     quick: bool = False
@@ -93,6 +95,15 @@ class CompareSettings:
     sweep_duration_s: typing.Optional[float] = None
     bench_duration_s: float = 4.0
     bench_repeats: int = 3
+    hopf_coupling: typing.Optional[float] = None
+
+    def HopfOverrides(self) -> dict:
+        """The scenario overrides of the Hopf side (``HOPF_OVERRIDES``, and
+        the coupling if set)."""
+        overrides = {"cpg": dict(HOPF_OVERRIDES["cpg"])}
+        if self.hopf_coupling is not None:
+            overrides["cpg"]["hopf"] = {"coupling": self.hopf_coupling}
+        return overrides
 
     @classmethod
     def Full(cls) -> "CompareSettings":
@@ -124,12 +135,20 @@ def WilsonInterval(successes: int, n: int, z: float = WILSON_Z):
 # ---------------------------------------------------------------------------
 # The CPG alone.
 
-def _HopfParams(params, duty_factor: float):
-    """The Hopf model at the scenario defaults (``HopfConfig``) for the
-    unit parameters ``params`` (its λ) and a duty factor."""
+def _HopfConfig(settings: CompareSettings):
     from cpg_drake.control.cpg_commander import HopfConfig
-    from cpg_drake.cpg.hopf import HopfParams, ReflexRate
     config = HopfConfig()
+    if settings.hopf_coupling is not None:
+        config.coupling = settings.hopf_coupling
+    return config
+
+
+def _HopfParams(params, duty_factor: float, settings: CompareSettings):
+    """The Hopf model at the scenario defaults (``HopfConfig``, the
+    coupling of ``settings``) for the unit parameters ``params`` (its λ)
+    and a duty factor."""
+    from cpg_drake.cpg.hopf import HopfParams, ReflexRate
+    config = _HopfConfig(settings)
     return HopfParams(duty_factor=duty_factor,
                       reflex_rate_per_s=ReflexRate(params),
                       convergence=config.convergence,
@@ -175,7 +194,8 @@ def ComparePerturbation(settings: CompareSettings):
     config = PerturbationConfig(duration_s=settings.perturb_duration_s)
     metrics, runs = {}, {}
     for model in MODELS:
-        hopf = _HopfParams(params, 0.5) if model == "hopf" else None
+        hopf = (_HopfParams(params, 0.5, settings) if model == "hopf"
+                else None)
         metrics[model], runs[model] = RunPerturbationExperiment(
             params, config, model, hopf)
     return metrics, runs
@@ -196,7 +216,7 @@ def PatternCases():
     return cases
 
 
-def _FreeRun(model, params, joint, duty, duration):
+def _FreeRun(model, params, joint, duty, duration, settings):
     """(t, the measured joint's commands (4, n), phases (4, n))."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
@@ -204,8 +224,8 @@ def _FreeRun(model, params, joint, duty, duration):
     from cpg_drake.cpg.unit import CpgUnit
     builder = DiagramBuilder()
     if model == "hopf":
-        system = builder.AddSystem(HopfCpg(params, _HopfParams(params[0],
-                                                               duty)))
+        system = builder.AddSystem(HopfCpg(params, _HopfParams(
+            params[0], duty, settings)))
         out = system.get_desired_state_output_port(joint)
     else:
         system = builder.AddSystem(CpgUnit(params[joint]))
@@ -239,7 +259,8 @@ def ComparePatterns(settings: CompareSettings):
                  "models": {}}
         trace = {"pattern": name, "models": {}}
         for model in MODELS:
-            t, q, phase = _FreeRun(model, params, joint, duty, duration)
+            t, q, phase = _FreeRun(model, params, joint, duty, duration,
+                                   settings)
             series = [FourierSeries(p.a[i], p.b[i], T) for i in range(4)]
             design = np.array([s.Evaluate(t, p.phase_offsets[i] * T)
                                for i, s in enumerate(series)])
@@ -290,15 +311,18 @@ def ComparePatterns(settings: CompareSettings):
 
 
 def RunCpgAlone(model: str, gait: str, speed_mps: float, step_height_m,
-                commands, duration: float):
+                commands, duration: float, hopf_config=None):
     """The commander and the CPG (``model``) alone, from the scenario's
-    start (the start-up ramp), with run-time ``commands``; returns (t,
-    phases (4, n), joint commands (32, n): angles then rates)."""
+    start (the start-up ramp), with run-time ``commands`` (and the Hopf
+    model's ``hopf_config``, default ``HopfConfig()``); returns (t, phases
+    (4, n), joint commands (32, n): angles then rates)."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
     from cpg_drake.control.controller import AddCpgController
     from cpg_drake.control.cpg_commander import CpgConfig
     config = CpgConfig(model=model, gait=gait, step_height_m=step_height_m)
+    if hopf_config is not None:
+        config.hopf = hopf_config
     builder = DiagramBuilder()
     cpg = AddCpgController(builder, None, None, config, speed_mps, commands)
     phase_log = LogVectorOutput(cpg.get_phase_output_port(), builder, _DT)
@@ -327,7 +351,7 @@ def CompareTransitions(settings: CompareSettings):
         for model in MODELS:
             t, phase, q = RunCpgAlone(model, g0, 0.5, 0.06,
                                       [CommandEvent(time_s=t_c, gait=g1)],
-                                      duration)
+                                      duration, _HopfConfig(settings))
             before = _LagErrors(phase, GetGait(g0).phase_offsets)
             after = _LagErrors(phase, GetGait(g1).phase_offsets)
             steady_before = (t >= t_c - 1.0) & (t < t_c)
@@ -387,6 +411,9 @@ def TrialSweep(trial: str, settings: CompareSettings):
     overrides = {}
     if settings.trial_duration_s is not None:
         overrides = ShortOverrides(trial, settings.trial_duration_s)
+    if settings.hopf_coupling is not None:
+        # (tran2009 ignores it)
+        overrides["cpg"] = {"hopf": {"coupling": settings.hopf_coupling}}
     return ParseSweep({
         "name": f"compare_{trial}",
         "description": f"{trial} with each CPG model",
@@ -407,7 +434,7 @@ def RobustnessSweep(filename: str, model: str, settings: CompareSettings):
     sweep = LoadSweep(ShippedSweepsDir() / filename)
     extra = {}
     if model == "hopf":
-        MergeInto(extra, HOPF_OVERRIDES)
+        MergeInto(extra, settings.HopfOverrides())
     if settings.sweep_duration_s is not None:
         extra.update(ShortOverrides(sweep.base_scenario,
                                     settings.sweep_duration_s))
@@ -580,12 +607,16 @@ def CompareRobot(out, settings: CompareSettings, parts=PARTS,
 
 def CompareBench(settings: CompareSettings, progress=None) -> dict:
     """``cpg-drake bench`` on rock_bars with each model."""
+    import json
+
     from cpg_drake.studies.bench import RunBenchmark
     result = {}
     for model in MODELS:
+        text = json.dumps(settings.HopfOverrides() if model == "hopf" else
+                          {"cpg": {"model": model}})
         bench = RunBenchmark("rock_bars", settings.bench_duration_s,
                              settings.bench_repeats, progress=progress,
-                             scenario_text=f"{{cpg: {{model: {model}}}}}")
+                             scenario_text=text)
         result[model] = {
             "full_wall_per_sim_s": bench["full"]["wall_per_sim_s"],
             "floor_wall_per_sim_s": bench["floor"]["wall_per_sim_s"],
@@ -605,7 +636,8 @@ def CompareBench(settings: CompareSettings, progress=None) -> dict:
 
 def RunComparison(out_dir, quick: bool = False,
                   workers: typing.Optional[int] = None, parts=PARTS,
-                  progress: bool = True, log=print) -> dict:
+                  progress: bool = True, log=print,
+                  hopf_coupling: typing.Optional[float] = None) -> dict:
     """Runs the ``parts`` of the comparison; writes ``compare.json``,
     ``compare.md`` and the figures into ``out_dir``; returns the result.
 
@@ -614,6 +646,8 @@ def RunComparison(out_dir, quick: bool = False,
         workers: Local worker processes for the robot runs (default: the
             CPUs; 0: in this process).
         log: Where progress lines go (None: nowhere).
+        hopf_coupling: The Hopf model's coupling (None: the scenario
+            default).
     """
     unknown = [p for p in parts if p not in PARTS]
     if unknown:
@@ -621,6 +655,7 @@ def RunComparison(out_dir, quick: bool = False,
                          f"are {list(PARTS)}")
     log = log or (lambda *args, **kwargs: None)
     settings = CompareSettings.Quick() if quick else CompareSettings.Full()
+    settings.hopf_coupling = hopf_coupling
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     result = {"quick": quick, "parts": list(parts),
