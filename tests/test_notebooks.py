@@ -26,6 +26,10 @@ EXPECTED_FILES = {
                            "diagram.dot", "run/metrics.json"],
     "03_paper_trials": ["slope_12deg/rpy.png", "push_2000N/rpy.png",
                         "rock_bars/rpy.png", "ablation_roll.png"],
+    "04_cpg_comparison": ["limit_cycle.png", "phase_map.png",
+                          "perturbation.png", "patterns.png",
+                          "transitions.png", "flat_runs.png",
+                          "run_hopf/metrics.json"],
 }
 
 
