@@ -541,7 +541,8 @@ def MakeParser() -> argparse.ArgumentParser:
                    help="cut every part down (1 s robot runs, one point "
                         "per sweep, one 1 s bench repeat): a check in about "
                         "a minute, not the comparison (default: off, the "
-                        "full comparison, hours of CPU)")
+                        "full comparison: about 650 s simulated, 15-25 "
+                        "CPU minutes)")
     p.add_argument("--parts", nargs="+", metavar="PART",
                    choices=("perturbation", "patterns", "transitions",
                             "trials", "sweeps", "bench"),

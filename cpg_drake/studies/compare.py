@@ -107,7 +107,8 @@ class CompareSettings:
 
     @classmethod
     def Full(cls) -> "CompareSettings":
-        """The comparison (hours of CPU: schedule it)."""
+        """The comparison (about 650 s of robot simulation, 15-25 CPU
+        minutes: schedule it)."""
         return cls()
 
     @classmethod
@@ -897,9 +898,12 @@ def PlotPerturbationComparison(runs, metrics, path) -> Path:
                 ax.axvspan(tc[active][0], tc[active][-1] + _DT,
                            color="0.85", zorder=0)
             c = metrics[model]["cases"][row]
+            # "≥": still outside 2 T before the end of the run.
+            mark = "" if c["recovered"] else "≥ "
+            cmark = "" if c["cycle_recovered"] else "≥ "
             ax.set_title(f"{MODEL_LABELS[model]}: {case}, recovered "
-                         f"{c['recovery_periods']:.2f} T "
-                         f"(to the cycle {c['cycle_recovery_periods']:.2f} T)",
+                         f"{mark}{c['recovery_periods']:.2f} T (to the "
+                         f"cycle {cmark}{c['cycle_recovery_periods']:.2f} T)",
                          fontsize=8, loc="left")
             if col == 0:
                 ax.set_ylabel("knee (rad)")
