@@ -325,7 +325,7 @@ def test_hopf_params_reject_bad_values():
         CpgConfig(model="matsuoka").Validate()
 
 
-# --- On the robot -------------------------------------------------------------
+# --- On the robot ------------------------------------------------------------
 
 def test_a_plain_simulator_walks_the_trot_with_the_hopf_cpg(tmp_path):
     """MakeQuadrupedDiagram with cpg.model: hopf, its default context and one
