@@ -65,10 +65,10 @@ def test_a_phase_kick_is_undone_only_with_the_phase_coupling():
                        reflex_gain_floor=0.05)
     cases = (PHASE_CASE,)
     free, _ = RunPerturbationExperiment(
-        params, PerturbationConfig(), cases)
+        params, PerturbationConfig(), cases=cases)
     coupled, _ = RunPerturbationExperiment(
         params, PerturbationConfig(phase_coupling_per_s=4.0),
-        cases)
+        cases=cases)
     assert not free["all_recovered"]
     assert coupled["all_recovered"]
     assert coupled["cases"][0]["recovery_periods"] < 1.0
