@@ -24,6 +24,7 @@ from pydrake.systems.framework import PortDataType
 
 from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
 from cpg_drake.simulation.scenarios import LoadScenario
+from cpg_drake.viz.system_graph import RenderDot
 
 
 def PortSize(port) -> str:
@@ -65,32 +66,14 @@ def DescribeDiagram(diagram, skip_loggers: bool = False) -> list:
 
 
 def RenderPng(dot_text: str, path) -> None:
-    """Renders Graphviz text to a PNG file with pydot (left to right).
+    """Renders Graphviz text to a PNG file, left to right
+    (``cpg_drake.viz.system_graph.RenderDot``).
 
     Raises:
         RuntimeError: pydot or Graphviz's ``dot`` program is missing, or
             the rendering failed.
     """
-    try:
-        import pydot
-    except ImportError:
-        raise RuntimeError("pydot is not installed (pip install pydot)") \
-            from None
-    graphs = pydot.graph_from_dot_data(dot_text)
-    if not graphs:
-        raise RuntimeError("pydot could not parse the Graphviz text")
-    graph = graphs[0]
-    graph.set_rankdir("LR")
-    try:
-        png = graph.create_png()
-    except (OSError, AssertionError) as e:
-        reason = str(e).strip().splitlines()[0] if str(e).strip() else \
-            type(e).__name__
-        raise RuntimeError(f"Graphviz's 'dot' program is needed to render a "
-                           f"PNG (e.g. apt-get install graphviz): {reason}") \
-            from None
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_bytes(png)
+    RenderDot(dot_text, path, "png", rankdir="LR")
 
 
 def main(argv=None) -> int:

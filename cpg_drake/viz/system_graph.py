@@ -7,6 +7,8 @@ the ~45 systems of the walking diagram that is a picture a few thousand
 pixels wide. This one keeps the architecture: what talks to what.
 """
 
+from __future__ import annotations
+
 from pydrake.systems.framework import PortDataType
 
 # Group of each system, by name (first match of a prefix), in drawing order.
@@ -113,8 +115,10 @@ def ArchitectureDot(diagram) -> str:
     return "\n".join(lines) + "\n"
 
 
-def RenderDot(dot_text: str, path, fmt: str = "png") -> None:
-    """Renders DOT text with Graphviz's ``dot`` (through pydot).
+def RenderDot(dot_text: str, path, fmt: str = "png",
+              rankdir: str | None = None) -> None:
+    """Renders DOT text with Graphviz's ``dot`` (through pydot), e.g.
+    Drake's ``GetGraphvizString()`` with ``rankdir="LR"``.
 
     Raises:
         RuntimeError: pydot or the ``dot`` program is missing (e.g.
@@ -129,6 +133,8 @@ def RenderDot(dot_text: str, path, fmt: str = "png") -> None:
     graphs = pydot.graph_from_dot_data(dot_text)
     if not graphs:
         raise RuntimeError("pydot could not parse the Graphviz text")
+    if rankdir is not None:
+        graphs[0].set_rankdir(rankdir)
     try:
         data = graphs[0].create(format=fmt)
     except (OSError, AssertionError) as e:
