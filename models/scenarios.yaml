@@ -22,10 +22,6 @@ flat_walk:
   duration_s: 20.0
   speed_mps: 0.5
   cpg: {gait: walk, step_height_m: 0.06}
-  # The walk keeps three or four feet down: leveling them against each other
-  # makes them slip (measured: 0.70 of the commanded distance with the RPY
-  # module, 0.99 without), and a walk on flat ground needs no leveling.
-  reflexes: {rpy: {enabled: false}}
   criteria: {min_progress_ratio: 0.85, max_lateral_drift_per_10m: 0.5}
 
 speed_change:

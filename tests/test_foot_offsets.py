@@ -186,7 +186,7 @@ def test_offsets_become_the_neurons_reflex_input_exactly():
 def test_yaw_strokes_rotate_the_stance_feet_about_the_body_center():
     from cpg_drake.control.reflex_config import YawStrokeConfig
     from cpg_drake.control.yaw_stroke import YawStroke
-    config = YawStrokeConfig(enabled=True)
+    config = YawStrokeConfig(enabled=True, gain=1.0)
     module = YawStroke(config, 200.0, {"trot": 0.5})
     # Δv = 0.22 m/s over w = 0.44 m: 0.5 rad/s to the left.
     k = np.array([1.0, 1.0, 1.0, 0.22])

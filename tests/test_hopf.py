@@ -366,7 +366,8 @@ def test_a_plain_simulator_walks_the_trot_with_the_hopf_cpg(tmp_path):
 
 
 def test_gait_change_on_the_robot_is_continuous_with_the_hopf_cpg():
-    """Trot to walk at 1.5 s: the commander's targets and k vector drive the
+    """Trot to walk at 1.5 s (the rhythm generator alone, reflex offsets off):
+    the commander's targets and k vector drive the
     Hopf system, the joint commands stay continuous, no fall."""
     from cpg_drake.simulation.run import RunScenario
     from cpg_drake.simulation.scenarios import LoadScenario
@@ -374,7 +375,10 @@ def test_gait_change_on_the_robot_is_continuous_with_the_hopf_cpg():
         cpg: {model: hopf}, duration_s: 4.0,
         commands: [{time_s: 1.5, gait: walk}],
         reflexes: {rpy: {enabled: false}, collision: {enabled: false},
-                   body_balance: {enabled: false}},
+                   body_balance: {enabled: false}, posture: {enabled: false},
+                   foot_placement: {enabled: false},
+                   stumble: {enabled: false}, yaw_stroke: {enabled: false},
+                   contact_phase: {enabled: false}},
         criteria: {min_progress_ratio: 0.0},
         output: {log_period_s: 0.002}}""")
     result = RunScenario(scenario)

@@ -25,13 +25,21 @@ Q = StandingPose(0.64)          # (4 joint types, 4 legs), knees bent
 
 def _Analysis(**changes):
     """A StateAnalysis at the standing pose, with fields replaced."""
-    observer = StateAnalysisObserver(ReflexConfig(), duty_factor=0.6)
+    observer = StateAnalysisObserver(_PaperReflexes(), duty_factor=0.6)
     joint_state = np.concatenate([Q.reshape(-1), np.zeros(16)])
     pose = np.array([0, 0, 0.64, 0, 0, 0.0])
     a = observer.Analyze(0.0, joint_state, pose, np.zeros(6), np.zeros(3),
                          np.zeros(12), np.zeros(4),
                          _Initial(observer))
     return dataclasses.replace(a, **changes)
+
+
+def _PaperReflexes(**config):
+    """The paper's three reflexes on (RPY and body balance are off by
+    default, in favour of the posture and foot-placement modules)."""
+    config.setdefault("rpy", RpyBalanceConfig(enabled=True))
+    config.setdefault("body_balance", BodyBalanceConfig(enabled=True))
+    return ReflexConfig(**config)
 
 
 def _Initial(observer):
@@ -51,7 +59,7 @@ def _Jinv(leg):
 
 
 def test_rpy_balance_is_equation_6():
-    config = RpyBalanceConfig(k_rpy=2.0, reflex_time_s=0.05,
+    config = RpyBalanceConfig(enabled=True, k_rpy=2.0, reflex_time_s=0.05,
                               max_foot_speed_mps=100.0)
     rpy = np.radians([3.0, -2.0, 10.0])
     R = RotationRpy(rpy)
@@ -117,7 +125,7 @@ def test_body_balance_is_equation_8():
     analysis = _Analysis(rpy=np.array([0, 0, yaw]), R_WB=R,
                          body_balance_active=True,
                          body_balance_offsets=offsets)
-    config = BodyBalanceConfig(reflex_time_s=0.05)
+    config = BodyBalanceConfig(enabled=True, reflex_time_s=0.05)
     r = _Output(BodyBalanceReflex(config), analysis)
     for leg in range(4):
         # Δy along the robot's sideways (heading-frame y) axis, in B.
@@ -134,7 +142,8 @@ def test_joint_rate_cap():
     analysis = _Analysis(rpy=np.radians([20.0, 0, 0]),
                          R_WB=RotationRpy(np.radians([20.0, 0, 0])),
                          R_desired=np.eye(3), rpy_active=True)
-    reflex = RpyBalanceReflex(RpyBalanceConfig(max_foot_speed_mps=1e3),
+    reflex = RpyBalanceReflex(RpyBalanceConfig(enabled=True,
+                                               max_foot_speed_mps=1e3),
                               max_joint_rate_rad_s=5.0)
     assert np.abs(_Output(reflex, analysis)).max() == pytest.approx(5.0)
 
@@ -143,7 +152,7 @@ def test_joint_rate_cap():
 
 
 def _Observer(**config):
-    return StateAnalysisObserver(ReflexConfig(**config), duty_factor=0.6)
+    return StateAnalysisObserver(_PaperReflexes(**config), duty_factor=0.6)
 
 
 def _Tick(observer, previous=None, t=0.005, rpy=(0, 0, 0), velocity=None,
@@ -257,8 +266,9 @@ def test_reflexes_save_the_push():
     assert not with_reflexes.metrics["fell"], \
         with_reflexes.metrics["failure_reason"]
     none = LoadScenario(None, "push_2000N", text)
-    for module in (none.reflexes.rpy, none.reflexes.collision,
-                   none.reflexes.body_balance):
-        module.enabled = False
+    for field in dataclasses.fields(none.reflexes):
+        module = getattr(none.reflexes, field.name)
+        if hasattr(module, "enabled"):
+            module.enabled = False
     without = RunScenario(none)
     assert without.metrics["fell"], without.metrics

@@ -125,7 +125,8 @@ def test_a_failing_simulation_still_writes_its_metrics(tmp_path,
         return v * np.nan if analysis.time >= 0.3 else v
     monkeypatch.setattr(reflexes.RpyBalanceReflex, "FootVelocities",
                         Poisoned)
-    result = RunScenario(LoadScenario(scenario_text="{duration_s: 1.0}"),
+    result = RunScenario(LoadScenario(scenario_text=(
+        "{duration_s: 1.0, reflexes: {rpy: {enabled: true}}}")),
                          tmp_path, "poisoned")
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert m["success"] is False

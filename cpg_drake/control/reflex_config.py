@@ -28,7 +28,9 @@ class RpyBalanceConfig:
     touchdown).
     """
 
-    enabled: bool = Field(True, "switch the RPY balance module on")
+    enabled: bool = Field(False, "switch the RPY balance module of Eq. 6 "
+                          "on (off by default: the posture module "
+                          "replaces it)")
     k_rpy: float = Field(3.0, "k_rpy of Eq. 6", unit="", gt=0)
     correct_yaw: bool = Field(False, "include the heading (yaw 0) in "
                               "R_desired")
@@ -130,7 +132,8 @@ class BodyBalanceConfig:
     ``release_s``.
     """
 
-    enabled: bool = Field(True, "switch the body balance module on")
+    enabled: bool = Field(False, "switch the body balance module of Eq. 8 "
+                          "on (off by default: foot placement replaces it)")
     mode: str = Field("capture", "the paper's fixed half-width step or the "
                       "capture-point step", choices=("capture", "fixed"))
     delta_y_m: float = Field(0.20, "Δy of Eq. 8 (fixed mode), the cap of "
@@ -174,7 +177,7 @@ class PostureConfig:
     further; a swinging leg's offset decays over ``swing_release_s``.
     """
 
-    enabled: bool = Field(False, "switch the posture module on")
+    enabled: bool = Field(True, "switch the posture module on")
     ground_following: float = Field(1.0, "share of the ground plane's "
                                     "attitude the body takes (0: level)",
                                     unit="", ge=0, le=1)
@@ -217,7 +220,7 @@ class FootPlacementConfig:
     speed).
     """
 
-    enabled: bool = Field(False, "switch the foot placement module on")
+    enabled: bool = Field(True, "switch the foot placement module on")
     gain: float = Field(1.0, "scale of the capture-point offset", unit="",
                         ge=0)
     forward_gain: float = Field(0.5, "scale of the fore-aft offset",
@@ -250,7 +253,7 @@ class StumbleConfig:
     stance after.
     """
 
-    enabled: bool = Field(False, "switch the stumble correction on")
+    enabled: bool = Field(True, "switch the stumble correction on")
     force_threshold_N: float = Field(40.0, "contact force on a swinging "
                                      "foot that counts as an obstacle",
                                      gt=0)
@@ -281,8 +284,8 @@ class YawStrokeConfig:
     strides alone turn it at about a fifth of the kinematic rate).
     """
 
-    enabled: bool = Field(False, "switch the yaw strokes on")
-    gain: float = Field(1.0, "share of the asked turn rate made by yaw "
+    enabled: bool = Field(True, "switch the yaw strokes on")
+    gain: float = Field(0.5, "share of the asked turn rate made by yaw "
                         "strokes", unit="", ge=0)
     foot_spacing_m: float = Field(0.44, "w, to turn Δv into a turn rate "
                                   "Δv / w", gt=0)
@@ -307,7 +310,7 @@ class ContactPhaseConfig:
     relative phases back to the gait's.
     """
 
-    enabled: bool = Field(False, "switch the contact-driven phase on")
+    enabled: bool = Field(True, "switch the contact-driven phase on")
     early_fraction: float = Field(0.6, "share of the swing after which a "
                                   "loaded foot ends its swing early",
                                   unit="", gt=0, lt=1)

@@ -33,10 +33,13 @@ from cpg_drake.config_fields import Field, ValidateFields
 class HeadingConfig:
     """Heading control: holds the walking line y = y0 (see the module).
 
-    Differential strides turn the robot at only about a fifth of the
+    Differential strides alone turn the robot at only about a fifth of the
     kinematic rate Δv / w (measured, trot and walk: 9 deg/s for Δv = 0.3
     m/s, against 39 deg/s; the feet skid, since they all stride along the
-    body's x axis), hence the high heading gain. The line is held gently
+    body's x axis); the yaw strokes of the stance feet
+    (``reflexes.yaw_stroke``) make up the rest, so the heading gain is
+    moderate (5/s with differential strides alone made a ±7° heading
+    oscillation once the yaw strokes turned the body). The line is held gently
     (0.2 rad per m, at most 10 deg): after a push the robot is metres off
     the line, and steering back hard costs forward progress (measured over
     the 8 push cases: 3/8 trials passed with 0.5 rad/m and 20 deg, 5/8 with
@@ -44,7 +47,7 @@ class HeadingConfig:
     """
 
     enabled: bool = Field(True, "switch the heading loop on")
-    heading_gain_per_s: float = Field(5.0, "k_ψ: turn rate asked per rad "
+    heading_gain_per_s: float = Field(2.0, "k_ψ: turn rate asked per rad "
                                       "of heading error", gt=0)
     line_gain_per_m: float = Field(0.2, "k_y: heading asked per m off the "
                                    "walking line", gt=0)
@@ -58,13 +61,13 @@ class HeadingConfig:
                                    "the commander's look at it)", gt=0)
     transition_s: float = Field(0.2, "blend time of a stride change",
                                 ge=0)
-    yaw_rate_gain_s: float = Field(0.0, "damping: turn rate asked less "
+    yaw_rate_gain_s: float = Field(0.1, "damping: turn rate asked less "
                                    "per rad/s of measured yaw rate", ge=0)
     slow_start_deg: float = Field(15.0, "heading error from which the "
                                   "stride slows down", ge=0)
     slow_full_deg: float = Field(45.0, "heading error at which the "
                                  "slow-down is full", gt=0)
-    max_slow_fraction: float = Field(0.0, "largest share of the commanded "
+    max_slow_fraction: float = Field(0.5, "largest share of the commanded "
                                      "speed taken away when off heading "
                                      "(0: never slow down)", unit="", ge=0,
                                      le=1)
@@ -88,7 +91,7 @@ class SpeedControlConfig:
                                  "command", ge=0)
     filter_s: float = Field(0.5, "time constant of the measured-speed "
                             "filter", ge=0)
-    max_heading_error_deg: float = Field(180.0, "no boost while the "
+    max_heading_error_deg: float = Field(15.0, "no boost while the "
                                          "heading error is larger (the "
                                          "robot is not facing where it "
                                          "goes)", gt=0)
