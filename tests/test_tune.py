@@ -104,6 +104,22 @@ def test_shipped_tune_file_parses_and_its_ranges_are_valid():
         assert param.Contains(DefaultValues(tune)[param.path]), param.path
 
 
+def test_the_default_controller_tune_file_searches_its_modules():
+    tune = FindTune("controller_gains")
+    assert [e.label for e in tune.objective] == [
+        "rock_bars:bars_2_6", "push:directions", "flat:trot"]
+    CheckParams(tune)
+    from cpg_drake.simulation.scenarios import LoadScenario
+    scenario = LoadScenario()
+    defaults = DefaultValues(tune)
+    for param in tune.params:   # every searched module is on by default
+        assert param.Contains(defaults[param.path]), param.path
+        module = scenario
+        for name in param.path.split(".")[:-1]:
+            module = getattr(module, name)
+        assert module.enabled, param.path
+
+
 @pytest.mark.parametrize("change, message", [
     ({"params": {}}, "params must map"),
     ({"params": {"reflexes.rpy.k_rpy": {"float": [5, 1]}}}, "lo < hi"),

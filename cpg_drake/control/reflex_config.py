@@ -223,7 +223,10 @@ class FootPlacementConfig:
     enabled: bool = Field(True, "switch the foot placement module on")
     gain: float = Field(1.0, "scale of the capture-point offset", unit="",
                         ge=0)
-    forward_gain: float = Field(0.5, "scale of the fore-aft offset",
+    # 0.5 reacts to the body's speed swing within a stride while the speed
+    # ramps up: the start of a 1 m/s trot yawed 8 deg and drifted 0.22 m
+    # sideways; 0.25 did neither (dev sets: pushes 47/48, was 48/48).
+    forward_gain: float = Field(0.25, "scale of the fore-aft offset",
                                 unit="", ge=0)
     com_height_m: float = Field(0.62, "h of √(h/g)", gt=0)
     lateral_deadband_mps: float = Field(0.1, "lateral speed ignored", ge=0)

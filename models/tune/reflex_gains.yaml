@@ -1,5 +1,8 @@
-# Tunes the reflex and heading gains on the tuning splits of the rock-bar
-# (2-6 cm) and the push-from-both-sides sets (16 + 12 runs per trial, about
+# Tunes the paper's reflex gains and the heading gain (for the v1 and the
+# paper presets, --overrides models/presets/v1.yaml: the default controller
+# has RPY leveling and the body-balance step off, see controller_gains.yaml)
+# on the tuning splits of the rock-bar (2-6 cm) and the push-from-both-sides
+# sets (16 + 12 runs per trial, about
 # 4 min of CPU), then scores the best parameters and the untuned defaults
 # on the validation splits of the rock_bars and push suites.
 #
