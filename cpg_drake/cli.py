@@ -9,7 +9,7 @@
     cpg-drake validate [SUITE ...]     success rates with 95% intervals on
                                        the robustness suites
     cpg-drake tune TUNE.yaml           optimise gains on the tuning split
-    cpg-drake ablation [--out DIR]     the trials with each reflex on/off
+    cpg-drake ablation [--out DIR]     the trials with each module on/off
     cpg-drake train --gait G [--out F] RTRL training of one gait network
     cpg-drake gaits                    Table I and the shipped networks
 
@@ -299,10 +299,11 @@ def _Ablation(args) -> int:
     if overrides is not None and not isinstance(overrides, dict):
         raise CliError("--overrides must be a YAML mapping")
     result = RunAblation(args.out, args.trials, args.workers, overrides,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress, modules=args.modules)
     from cpg_drake.studies.ablation import FormatAblation
     print(FormatAblation(result))
-    print(f"wrote {Path(args.out) / 'ablation.json'} and ablation.md")
+    stem = Path(args.out) / f"ablation_{args.modules}"
+    print(f"wrote {stem}.json and {stem}.md")
     return 0
 
 
@@ -750,10 +751,16 @@ def MakeParser() -> argparse.ArgumentParser:
     p.set_defaults(func=_Bench)
 
     p = sub.add_parser(
-        "ablation", help="the paper's trials with each reflex on and off",
-        description="Runs each trial with every combination of the three "
-                    "reflex modules (8 runs per trial) through the sweep "
-                    "machinery; writes ablation.md and ablation.json.")
+        "ablation", help="the paper's trials with each module on and off",
+        description="Runs each trial with the default controller's modules "
+                    "left out one at a time (--modules default), or with "
+                    "every combination of the paper's three reflexes on the "
+                    "paper's controller (--modules paper), 8 runs per trial, "
+                    "through the sweep machinery; writes "
+                    "ablation_<modules>.md and .json.")
+    p.add_argument("--modules", choices=("default", "paper"),
+                   default="default",
+                   help="which modules to switch (default: default)")
     p.add_argument("--trials", nargs="+", metavar="NAME",
                    default=["slope_12deg", "push_2000N", "rock_bars"],
                    help="named scenarios (default: slope_12deg push_2000N "

@@ -1,10 +1,17 @@
-"""``cpg-drake ablation``: which reflex saves which trial.
+"""``cpg-drake ablation``: which module saves which trial.
 
-Each of the paper's trials (slope, push, rock bars) runs with every
-combination of the three reflex modules on and off (2³ = 8 runs per trial:
-all on, all off, each off in turn and each alone), through the sweep
-machinery (a process pool, resumable ``results.jsonl``). The result is a
-table, as Markdown and JSON.
+Two module sets (``--modules``):
+
+* ``default``: the default controller's modules (collision, posture, foot
+  placement, stumble correction, contact-driven phase, yaw strokes) left
+  out one at a time: all on, each off in turn, all off (8 runs per trial).
+* ``paper``: the paper's three reflexes (RPY, collision, body balance) in
+  every combination, 2³ = 8 runs per trial, on the paper's controller
+  (``models/presets/paper.yaml`` under the overrides).
+
+Each configuration of each trial (slope, push, rock bars) is a one-run
+sweep through the sweep machinery (a process pool, resumable
+``results.jsonl``). The result is a table, as Markdown and JSON.
 """
 
 import itertools
@@ -12,52 +19,100 @@ from pathlib import Path
 
 from cpg_drake.io import WriteJsonAtomic, WriteTextAtomic
 
-REFLEXES = ("rpy", "collision", "body_balance")
 TRIALS = ("slope_12deg", "push_2000N", "rock_bars")
+MODULE_SETS = {
+    "default": ("collision", "posture", "foot_placement", "stumble",
+                "contact_phase", "yaw_stroke"),
+    "paper": ("rpy", "collision", "body_balance"),
+}
 _SHORT = {"rpy": "RPY", "collision": "collision",
-          "body_balance": "body balance"}
+          "body_balance": "body balance", "posture": "posture",
+          "foot_placement": "foot placement", "stumble": "stumble",
+          "contact_phase": "contact phase", "yaw_stroke": "yaw strokes"}
 
 
 def ConfigName(enabled: dict) -> str:
     """"all on", "all off", "no RPY", "only collision", ..."""
-    on = [r for r in REFLEXES if enabled[r]]
-    if len(on) == len(REFLEXES):
+    on = [m for m in enabled if enabled[m]]
+    if len(on) == len(enabled):
         return "all on"
     if not on:
         return "all off"
-    if len(on) == len(REFLEXES) - 1:
-        off = [r for r in REFLEXES if not enabled[r]][0]
+    if len(on) == len(enabled) - 1:
+        off = [m for m in enabled if not enabled[m]][0]
         return f"no {_SHORT[off]}"
-    return f"only {_SHORT[on[0]]}"
+    if len(on) == 1:
+        return f"only {_SHORT[on[0]]}"
+    return "only " + " + ".join(_SHORT[m] for m in on)
 
 
-def AblationSweep(trial: str, overrides: dict | None = None):
-    """The sweep of one trial over the reflex switches."""
+def Configurations(modules: str) -> list:
+    """The switch settings of a module set, as {module: enabled} dicts,
+    in table order."""
+    names = MODULE_SETS[modules]
+    if modules == "paper":
+        configs = [dict(zip(names, bits))
+                   for bits in itertools.product((True, False),
+                                                 repeat=len(names))]
+    else:
+        configs = [dict.fromkeys(names, True)]
+        configs += [{m: m != off for m in names} for off in names]
+        configs.append(dict.fromkeys(names, False))
+    configs.sort(key=lambda c: (not all(c.values()), not any(c.values()),
+                                sum(c.values()) == 1))
+    return configs
+
+
+def _PaperOverrides() -> dict:
+    import yaml
+    from cpg_drake.resources import ModelsDir
+    return yaml.safe_load((ModelsDir() / "presets" / "paper.yaml")
+                          .read_text())
+
+
+def _Merge(base: dict, top: dict) -> dict:
+    merged = dict(base)
+    for key, value in top.items():
+        merged[key] = (_Merge(merged[key], value)
+                       if isinstance(value, dict)
+                       and isinstance(merged.get(key), dict) else value)
+    return merged
+
+
+def AblationSweep(trial: str, enabled: dict, overrides: dict | None = None):
+    """The one-run sweep of a trial with the modules switched as given."""
     from cpg_drake.studies.sweep.spec import ParseSweep
+    tag = "".join("1" if on else "0" for on in enabled.values())
     return ParseSweep({
-        "name": f"ablation_{trial}",
-        "description": f"{trial}: every combination of the reflexes",
+        "name": f"ablation_{trial}_{tag}",
+        "description": f"{trial}: {ConfigName(enabled)}",
         "base_scenario": trial,
         "overrides": overrides or {},
         "mode": "grid",
-        "fields": {f"reflexes.{r}.enabled": [True, False] for r in REFLEXES},
-        "axes": ["reflexes.rpy.enabled", "reflexes.body_balance.enabled"],
+        "fields": {f"reflexes.{m}.enabled": [on]
+                   for m, on in enabled.items()},
     })
 
 
 def RunAblation(out_dir, trials=TRIALS, workers=None, overrides=None,
-                progress: bool = True) -> dict:
+                progress: bool = True, modules: str = "default") -> dict:
     """Runs the ablation; writes ``ablation.json`` and ``ablation.md``."""
     from cpg_drake.studies.sweep.runner import RunSweep
+    if modules not in MODULE_SETS:
+        raise ValueError(f"modules must be one of {list(MODULE_SETS)}, "
+                         f"not {modules!r}")
+    base = _PaperOverrides() if modules == "paper" else {}
+    overrides = _Merge(base, overrides or {})
     out = Path(out_dir)
+    configs = Configurations(modules)
     table = {}
     for trial in trials:
-        results = RunSweep(AblationSweep(trial, overrides), out / trial,
-                           workers=workers, progress=progress)
-        for record in results:
-            point = record["point"]
-            enabled = {r: bool(point[f"reflexes.{r}.enabled"])
-                       for r in REFLEXES}
+        for enabled in configs:
+            sweep = AblationSweep(trial, enabled, overrides)
+            results = RunSweep(sweep, out / modules / trial / sweep.name,
+                               workers=workers, progress=progress,
+                               summarize=False)
+            record = results[0]
             m = record.get("metrics") or {}
             table.setdefault(ConfigName(enabled), {})[trial] = {
                 "enabled": enabled,
@@ -70,14 +125,11 @@ def RunAblation(out_dir, trials=TRIALS, workers=None, overrides=None,
                 "failure_reason": m.get("failure_reason",
                                         record.get("error")),
             }
-    order = [ConfigName(dict(zip(REFLEXES, bits)))
-             for bits in itertools.product((True, False), repeat=3)]
-    order.sort(key=lambda name: (name != "all on", name.startswith("only"),
-                                 name == "all off", name))
-    result = {"trials": list(trials), "configs": order, "table": table,
-              "overrides": overrides or {}}
-    WriteJsonAtomic(out / "ablation.json", result)
-    WriteTextAtomic(out / "ablation.md", FormatAblation(result))
+    result = {"trials": list(trials), "modules": modules,
+              "configs": [ConfigName(c) for c in configs], "table": table,
+              "overrides": overrides}
+    WriteJsonAtomic(out / f"ablation_{modules}.json", result)
+    WriteTextAtomic(out / f"ablation_{modules}.md", FormatAblation(result))
     return result
 
 
@@ -85,7 +137,7 @@ def FormatAblation(result: dict) -> str:
     """The ablation as a Markdown table: success, progress and max |roll|
     per trial and reflex configuration."""
     trials = result["trials"]
-    lines = ["| reflexes | " + " | ".join(trials) + " |",
+    lines = ["| modules | " + " | ".join(trials) + " |",
              "| --- |" + " --- |" * len(trials)]
     for name in result["configs"]:
         row = result["table"].get(name, {})
