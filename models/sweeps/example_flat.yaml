@@ -12,6 +12,8 @@ overrides:
   cpg: {startup_s: 0.5}
 mode: grid
 fields:
-  speed_mps: [0.3, 0.5]        # both inside the walk k-library (<= 0.6 m/s)
+  # The walk is designed and measured for 0.2-0.6 m/s (its k-library
+  # reaches 0.7), the trot for 0.3-1.5 m/s (the flat suite; docs/robot.md).
+  speed_mps: [0.3, 0.5]
   cpg.gait: [trot, walk]
 axes: [speed_mps, cpg.gait]
