@@ -167,10 +167,20 @@ def _CheckOutDir(out: Path, name: str, scenario, force: bool) -> None:
 
 def _MakeMeshcat(announce: bool = True):
     """Meshcat on localhost only (never on all interfaces)."""
+    import logging
+
     from pydrake.geometry import Meshcat, MeshcatParams
     params = MeshcatParams()
     params.host = "localhost"
-    meshcat = Meshcat(params)
+    # Drake logs the server's URL at INFO; a replay-only run keeps quiet.
+    logger = logging.getLogger("drake")
+    level = logger.level
+    if not announce:
+        logger.setLevel(logging.WARNING)
+    try:
+        meshcat = Meshcat(params)
+    finally:
+        logger.setLevel(level)
     if announce:
         print(f"meshcat: {meshcat.web_url()}")
     return meshcat

@@ -86,3 +86,20 @@ def test_html_alone_does_not_announce_a_live_server(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "meshcat:" not in out and "replay.html" in out
     assert (tmp_path / "replay.html").stat().st_size > 10_000
+
+
+def test_html_alone_keeps_drakes_server_log_quiet(tmp_path):
+    """Drake logs "Meshcat listening for connections at ..." on its own
+    handler (stderr): a replay-only run has no live view to announce."""
+    import subprocess
+    import sys
+    run = subprocess.run(
+        [sys.executable, "-m", "cpg_drake.cli", "run", "--duration", "0.05",
+         "--html", "--no-progress", "--out", str(tmp_path / "html")],
+        capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "listening" not in run.stderr + run.stdout
+    live = subprocess.run(
+        [sys.executable, "-c", "import cpg_drake.cli as c; c._MakeMeshcat()"],
+        capture_output=True, text=True, timeout=300)
+    assert "listening" in live.stderr + live.stdout     # the check can fail
