@@ -109,7 +109,8 @@ import yaml
 
 from cpg_drake.io import ReadText, WriteJsonAtomic, WriteTextAtomic
 from cpg_drake.simulation.fields import MergeInto, ParseFieldPath
-from cpg_drake.studies.sweep.spec import FormatValue, JsonSafe, SafeName
+from cpg_drake.studies.sweep.spec import (FormatValue, JsonSafe, ReadMapping,
+                                          SafeName)
 from cpg_drake.studies.validate import (CheckScoreWeights, FormatRate,
                                         ParseSelection, RunScore,
                                         RunValidate, Suite, Tally)
@@ -327,19 +328,7 @@ def ParseTune(data, source=None, name: str = None) -> Tune:
     Raises:
         ValueError: naming the bad key or parameter.
     """
-    if isinstance(data, str):
-        try:
-            data = yaml.load(data, Loader=_Loader)
-        except yaml.YAMLError as e:
-            raise ValueError(f"tune file is not valid YAML: "
-                             f"{str(e).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"a tune file must be a YAML mapping, got "
-                         f"{type(data).__name__}")
-    unknown = [k for k in data if k not in _TUNE_KEYS]
-    if unknown:
-        raise ValueError(f"unknown tune key(s) {unknown}; the keys are "
-                         f"{list(_TUNE_KEYS)}")
+    data = ReadMapping(data, "tune file", _TUNE_KEYS)
     tune_name = data.get("name", name or "tune")
     if not isinstance(tune_name, str) or SafeName(tune_name) != tune_name:
         raise ValueError(f"name must be letters, digits and _, got "

@@ -105,7 +105,8 @@ from cpg_drake.studies.sweep.report import (Categories, PlotSuccessHeatMap,
                                             ReasonPattern)
 from cpg_drake.studies.sweep.results import IsoTime, STATUS_OK
 from cpg_drake.studies.sweep.spec import (FormatPoint, JsonSafe, ParseSweep,
-                                          SafeName, Sweep, SweepField)
+                                          ReadMapping, SafeName, Sweep,
+                                          SweepField)
 
 SPLITS = ("tuning", "validation")
 DEFAULT_SPLIT = "validation"
@@ -470,19 +471,7 @@ def ParseSuite(data, source=None, name: str = None) -> Suite:
     Raises:
         ValueError: naming the bad key, set or field.
     """
-    if isinstance(data, str):
-        try:
-            data = yaml.load(data, Loader=_Loader)
-        except yaml.YAMLError as e:
-            raise ValueError(f"suite is not valid YAML: "
-                             f"{str(e).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"a suite must be a YAML mapping, got "
-                         f"{type(data).__name__}")
-    unknown = [k for k in data if k not in _SUITE_KEYS]
-    if unknown:
-        raise ValueError(f"unknown suite key(s) {unknown}; the keys are "
-                         f"{list(_SUITE_KEYS)}")
+    data = ReadMapping(data, "suite", _SUITE_KEYS)
     suite_name = data.get("name", name or "suite")
     if not isinstance(suite_name, str) or not suite_name.strip() or \
             SafeName(suite_name) != suite_name.strip():

@@ -387,19 +387,7 @@ def ParseSweep(data, source=None, name: str = None) -> Sweep:
     Raises:
         ValueError: naming the bad key or field.
     """
-    if isinstance(data, str):
-        try:
-            data = yaml.load(data, Loader=_Loader)
-        except yaml.YAMLError as e:
-            raise ValueError(f"sweep is not valid YAML: "
-                             f"{str(e).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"a sweep must be a YAML mapping, got "
-                         f"{type(data).__name__}")
-    unknown = [k for k in data if k not in _SWEEP_KEYS]
-    if unknown:
-        raise ValueError(f"unknown sweep key(s) {unknown}; the keys are "
-                         f"{list(_SWEEP_KEYS)}")
+    data = ReadMapping(data, "sweep", _SWEEP_KEYS)
     sweep_name = data.get("name", name or "sweep")
     if not isinstance(sweep_name, str) or not sweep_name.strip():
         raise ValueError(f"name must be a non-empty string, got "
@@ -548,6 +536,32 @@ def FormatPoint(point: dict) -> str:
     """A sweep point as one line, e.g. ``{speed_mps: 0.3, cpg.gait: trot}``."""
     return "{" + ", ".join(f"{k}: {FormatValue(v)}"
                            for k, v in point.items()) + "}"
+
+
+def ReadMapping(data, what: str, keys) -> dict:
+    """A study file (sweep, suite, tune file) as a mapping: ``data`` as
+    given, or parsed when YAML text; refuses non-mappings and keys not in
+    ``keys``, naming ``what`` ("sweep", "suite", "tune file").
+
+    Raises:
+        ValueError: naming the YAML error or the unknown keys.
+    """
+    if isinstance(data, str):
+        try:
+            data = yaml.load(data, Loader=_Loader)
+        except yaml.YAMLError as e:
+            raise ValueError(f"{what} is not valid YAML: "
+                             f"{str(e).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        article = "an" if what[0] in "aeiou" else "a"
+        raise ValueError(f"{article} {what} must be a YAML mapping, got "
+                         f"{type(data).__name__}")
+    unknown = [k for k in data if k not in keys]
+    if unknown:
+        noun = what.split()[0]
+        raise ValueError(f"unknown {noun} key(s) {unknown}; the keys are "
+                         f"{list(keys)}")
+    return data
 
 
 def SafeName(text: str) -> str:
