@@ -1,6 +1,7 @@
 """The run-time command systems on their own: the command source, the
 walking supervisor and the CPG commander (fixed input ports, events)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -105,6 +106,16 @@ def test_speed_control_boosts_a_slow_robot_up_to_its_cap():
                            speed=speed, heading=HeadingConfig(enabled=False),
                            until=3.0)
     assert boost == 0.0
+    # With a slow-down allowed, the loop takes speed off, up to its cap.
+    slow = dataclasses.replace(speed, max_slowdown_mps=0.2)
+    boost, _ = _Supervisor([0, 0, 0.6, 0, 0, 0], velocity=[1.4, 0, 0, 0, 0, 0],
+                           speed=slow, heading=HeadingConfig(enabled=False),
+                           until=3.0)
+    assert -0.2 <= boost < -0.1
+    boost, _ = _Supervisor([0, 0, 0.6, 0, 0, 0], velocity=[1.05, 0, 0, 0, 0, 0],
+                           speed=slow, heading=HeadingConfig(enabled=False),
+                           until=3.0)
+    assert -0.2 < boost < 0
 
 
 # --- CpgCommander ------------------------------------------------------------

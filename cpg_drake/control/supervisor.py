@@ -80,9 +80,9 @@ class HeadingConfig:
 @dataclasses.dataclass
 class SpeedControlConfig:
     """Speed control: boost = kp e + ki ∫e, e = v_cmd - v_measured (forward,
-    along the heading, low-pass filtered), clipped to [0, max_boost_mps]
-    and to the k-library's range. The supervisor (both loops) starts once
-    the start-up speed ramp is over."""
+    along the heading, low-pass filtered), clipped to [-max_slowdown_mps,
+    max_boost_mps] and to the k-library's range. The supervisor (both
+    loops) starts once the start-up speed ramp is over."""
 
     enabled: bool = Field(True, "switch the speed loop on")
     kp: float = Field(0.3, "proportional gain of the boost", unit="", ge=0)
@@ -91,6 +91,14 @@ class SpeedControlConfig:
                                  "command", ge=0)
     filter_s: float = Field(0.5, "time constant of the measured-speed "
                             "filter", ge=0)
+    # The default controller trots about 16% faster than its stride (its
+    # offset modules and the contact-driven phase lengthen the stroke and
+    # shorten the swing); a slow-down lets the loop take that off. Off by
+    # default until it is measured on the robustness suites.
+    max_slowdown_mps: float = Field(0.0, "largest stride speed taken off "
+                                    "the command while the robot runs "
+                                    "faster than commanded (0: the loop "
+                                    "only adds speed)", ge=0)
     max_heading_error_deg: float = Field(15.0, "no boost while the "
                                          "heading error is larger (the "
                                          "robot is not facing where it "
@@ -155,10 +163,13 @@ def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
         estimate += a * (forward_speed - estimate)
     error = commanded - estimate
     integral += error * dt
-    # Anti-windup: the integral alone never asks for more than the cap.
-    cap = c.max_boost_mps / max(c.ki_per_s, 1e-9)
-    integral = float(np.clip(integral, -cap, cap))
-    boost = float(np.clip(c.kp * error + c.ki_per_s * integral, 0.0,
+    # Anti-windup: the integral alone never asks for more than the caps.
+    ki = max(c.ki_per_s, 1e-9)
+    integral = float(np.clip(integral, -max(c.max_boost_mps,
+                                            c.max_slowdown_mps) / ki,
+                             c.max_boost_mps / ki))
+    lowest = -min(c.max_slowdown_mps, max(commanded, 0.0))
+    boost = float(np.clip(c.kp * error + c.ki_per_s * integral, lowest,
                           c.max_boost_mps))
     return boost, np.array([integral, estimate, 1.0, t])
 
@@ -238,13 +249,13 @@ class WalkingSupervisor(LeafSystem):
         dv = (SpeedDifference(self._heading, self._y0, float(pose[1]), yaw,
                               yaw_rate)
               if self._heading.enabled else 0.0)
-        new_boost = max(boost, 0.0)
+        new_boost = max(boost, -self._speed.max_slowdown_mps)
         if self._speed.enabled:
             forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
             new_boost, filters = SpeedBoost(self._speed, filters, t,
                                             float(forward), commanded)
             if abs(error) > math.radians(self._speed.max_heading_error_deg):
-                new_boost = 0.0
+                new_boost = min(new_boost, 0.0)
         # Heading first: keep the boost within the library's range with
         # room for the side difference, or both sides would clip.
         _, top = self._ranges[gait]
