@@ -99,7 +99,8 @@ def _Gaits(args) -> int:
     from cpg_drake.cpg.shipped_networks import NetworkPath
 
     print(f"{'gait':6s} {'LF':>5s} {'RF':>5s} {'LH':>5s} {'RH':>5s}  "
-          f"T(s)  duty  vmax  shipped network (|Floquet| nontrivial max)")
+          f"T(s)  duty  speeds(m/s)  body     shipped network (|Floquet| "
+          f"nontrivial max)")
     for gait in GAITS.values():
         path = NetworkPath(gait.name)
         note = "-"
@@ -111,8 +112,11 @@ def _Gaits(args) -> int:
                 path.name
         offsets = " ".join(f"{o:5.2f}" for o in gait.phase_offsets)
         motion = GAIT_MOTIONS[gait.name]
+        lo, hi = motion.speed_range
+        body = "dynamic" if motion.design.body_dynamics else "held"
         print(f"{gait.name:6s} {offsets}  {motion.period:.2f}  "
-              f"{motion.duty_factor:.2f}  {motion.max_speed:.1f}  {note}")
+              f"{motion.duty_factor:.2f}  {lo:.1f}-{hi:.1f}      "
+              f"{body:8s} {note}")
     return 0
 
 
@@ -202,7 +206,8 @@ def _Run(args) -> int:
             bar.update(done - bar.n)
         try:
             video = RenderVideo(scenario, result.logs, args.video,
-                                fps=args.video_fps, progress=Progress)
+                                fps=args.video_fps, start_s=args.video_start,
+                                end_s=args.video_end, progress=Progress)
         finally:
             bar.close()
         m["video"] = {k: v for k, v in video.items()
@@ -226,6 +231,13 @@ def _Run(args) -> int:
               f"{m['lateral_drift_m']:.2f} m, max |roll| "
               f"{m['max_abs_roll_deg']:.1f} deg, max |pitch| "
               f"{m['max_abs_pitch_deg']:.1f} deg")
+    if m.get("flight_fraction") is not None:
+        cot = m.get("cot_mechanical")
+        positive = m.get("cot_positive_work")
+        print(f"  flight fraction {m['flight_fraction']:.2f}, peak foot "
+              f"force {m['peak_foot_force_N']:.0f} N, cost of transport "
+              + ("-" if cot is None else
+                 f"{cot:.2f} (net) / {positive:.2f} (positive work)"))
     for path in m.get("files", [str(out / "metrics.json")]):
         print(f"  wrote {path}")
     if "video" in m:
@@ -728,6 +740,12 @@ def MakeParser() -> argparse.ArgumentParser:
     p.add_argument("--video-fps", type=float, metavar="FPS",
                    help="frames per second of the video, in (0, 120], at "
                         "most 50 for a GIF (default 30 for MP4, 15 for GIF)")
+    p.add_argument("--video-start", type=float, metavar="S",
+                   help="render the video from this time, in s (default: "
+                        "the start of the run)")
+    p.add_argument("--video-end", type=float, metavar="S",
+                   help="render the video up to this time, in s (default: "
+                        "the end of the run)")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar while rendering the video "
                         "(default: a tqdm bar on stderr)")

@@ -77,7 +77,7 @@ def MakeScenario(name, scenario_text="{}", assignments=(), duration=None,
     if duration is not None:
         scenario.duration_s = float(duration)
     if no_criteria:
-        scenario.criteria = CriteriaConfig()
+        scenario.criteria = CriteriaConfig(min_progress_ratio=0.0)
     ValidateScenario(scenario)
     return scenario
 

@@ -16,7 +16,7 @@ def _Short(name, duration, change_at=None):
     whole run) are dropped, the fall checks stay."""
     s = LoadScenario(None, name)
     s.duration_s = duration
-    s.criteria = CriteriaConfig()
+    s.criteria = CriteriaConfig(min_progress_ratio=0.0)
     for c in s.commands:
         c.time_s = change_at if change_at is not None else duration / 2
     return s

@@ -27,6 +27,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from cpg_drake.control.commands import GaitName
 from cpg_drake.control.reflex_config import ContactPhaseConfig
 from cpg_drake.control.state_analysis import InitialAnalysis
 from cpg_drake.cpg.gaits import NUM_LEGS
@@ -43,6 +44,7 @@ class ContactPhaseFeedback(LeafSystem):
         input_ports:
         - state_analysis
         - targets
+        - k_vector
         output_ports:
         - phase_feedback
 
@@ -50,18 +52,28 @@ class ContactPhaseFeedback(LeafSystem):
         state_analysis (abstract): the observer's ``StateAnalysis``.
         targets: a CpgUnit's targets vector (the current leg offsets and
             ω; ``CpgCommander.targets_hip_roll``).
+        k_vector (4): the CpgCommander's k vector (its gait decides
+            ``common_clock``); unconnected: per-leg rules unless the config
+            says common.
         phase_feedback (4): u_i (rad/s) for every CpgUnit.
     """
 
     def __init__(self, config: ContactPhaseConfig, rate_hz: float,
-                 num_harmonics: int = 6):
+                 num_harmonics: int = 6, libraries: dict | None = None):
+        """
+        Args:
+            libraries: gait name -> its ``KLibrary`` (whether the gait runs
+                on a common clock, ``KLibrary.common_clock``).
+        """
         super().__init__()
+        self._libraries = dict(libraries or {})
         self._config = config
         self._dt = 1.0 / float(rate_hz)
         self._analysis_port = self.DeclareAbstractInputPort(
             "state_analysis", AbstractValue.Make(InitialAnalysis()))
         self._targets_port = self.DeclareVectorInputPort(
             "targets", TargetsSize(num_harmonics))
+        self._k_port = self.DeclareVectorInputPort("k_vector", 4)
         self._u = self.DeclareDiscreteState(BasicVector(np.zeros(NUM_LEGS)))
         # Per leg: landed in the current stance (0/1), time held (s).
         self._memory = self.DeclareDiscreteState(
@@ -70,8 +82,16 @@ class ContactPhaseFeedback(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._dt, offset_sec=0.0, update=self._Update)
 
-    def Feedback(self, analysis, offsets, omega, landed, held):
-        """(u (4,), landed (4,), held (4,)) for one tick (pure)."""
+    def _CommonClock(self, gait) -> bool:
+        if self._config.common_clock is not None:
+            return bool(self._config.common_clock)
+        library = self._libraries.get(gait)
+        return bool(library is not None and library.common_clock)
+
+    def Feedback(self, analysis, offsets, omega, landed, held, gait=None):
+        """(u (4,), landed (4,), held (4,)) for one tick (pure); ``gait``
+        (a name) decides ``common_clock`` when the config leaves it to the
+        gait."""
         c = self._config
         u = np.zeros(NUM_LEGS)
         swing = analysis.in_swing
@@ -84,6 +104,10 @@ class ContactPhaseFeedback(LeafSystem):
             analysis.stance_fraction < c.late_window) & (held < c.max_hold_s)
         u[waiting] = -c.hold_factor * omega
         held = np.where(swing, 0.0, held + waiting * self._dt)
+        if self._CommonClock(gait):
+            # The gait's clock, not the leg's, waits or hurries: every leg
+            # takes the mean, so the legs' phase relations stay.
+            u[:] = np.mean(u)
         # The gait's phase relations (cpg_drake.cpg.phase_coupling).
         u += PhaseCoupling(TWO_PI * analysis.phase, offsets,
                            c.coupling_per_s)
@@ -97,9 +121,11 @@ class ContactPhaseFeedback(LeafSystem):
         offsets, _, _ = BlendAt(targets, layout.offsets, t)
         network, _, _ = BlendAt(targets, layout.network, t)
         memory = context.get_discrete_state(self._memory).get_value()
+        gait = (GaitName(self._k_port.Eval(context)[0])
+                if self._k_port.HasValue(context) else None)
         u, landed, held = self.Feedback(
             analysis, offsets, float(network[-1]), memory[:NUM_LEGS],
-            memory[NUM_LEGS:])
+            memory[NUM_LEGS:], gait)
         discrete_state.get_mutable_vector(self._u).SetFromVector(u)
         discrete_state.get_mutable_vector(self._memory).SetFromVector(
             np.concatenate([landed, held]))

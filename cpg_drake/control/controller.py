@@ -304,7 +304,8 @@ class ReflexController:
 
 def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
                         sensors: SensorGroup, config: ReflexConfig,
-                        duty_factor: float) -> ReflexController:
+                        duty_factor: float,
+                        step_height_m: float = 0.08) -> ReflexController:
     """Adds the state-analysis observer, the three reflex modules of the
     paper and the enabled foot-offset modules (posture, foot placement,
     stumble correction, with their ``FootOffsetReflex``), and connects the
@@ -321,6 +322,8 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
         builder.Connect(sensors.Port(name), observer.GetInputPort(name))
     builder.Connect(cpg.get_phase_output_port(),
                     observer.GetInputPort("gait_phase"))
+    builder.Connect(cpg.commander.get_duty_factor_output_port(),
+                    observer.GetInputPort("duty_factor"))
     cap = config.max_joint_rate_rad_s
     reflexes = {
         "rpy_balance": RpyBalanceReflex(config.rpy, cap),
@@ -330,8 +333,10 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
     offset_modules = {}
     rate = config.rate_hz
     if config.posture.enabled:
-        offset_modules["posture"] = StancePostureController(config.posture,
-                                                            rate)
+        offset_modules["posture"] = StancePostureController(
+            config.posture, rate, {g: cpg.commander.Library(g)
+                                   for g in cpg.commander.gaits},
+            step_height_m)
     if config.foot_placement.enabled:
         offset_modules["foot_placement"] = FootPlacementReflex(
             config.foot_placement, rate)
@@ -384,7 +389,10 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
     if config.contact_phase.enabled:
         phase_feedback = builder.AddNamedSystem(
             "contact_phase", ContactPhaseFeedback(
-                config.contact_phase, rate, cpg.num_harmonics))
+                config.contact_phase, rate, cpg.num_harmonics,
+                {g: cpg.commander.Library(g) for g in cpg.commander.gaits}))
+        builder.Connect(cpg.commander.get_k_vector_output_port(),
+                        phase_feedback.GetInputPort("k_vector"))
         builder.Connect(observer.GetOutputPort("state_analysis"),
                         phase_feedback.GetInputPort("state_analysis"))
         builder.Connect(cpg.commander.get_targets_output_port(0),

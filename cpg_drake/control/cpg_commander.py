@@ -180,6 +180,7 @@ class CpgCommander(LeafSystem):
         - targets_knee
         - targets_ankle
         - k_vector
+        - duty_factor
 
     Ports:
         command (2): [gait index, commanded speed (m/s)] (``CommandSource``).
@@ -188,6 +189,9 @@ class CpgCommander(LeafSystem):
         targets_<joint> (``TargetsSize(N)``): unit k's targets vector.
         k_vector (4): [gait index, commanded speed, stride speed, speed
             difference] now in force.
+        duty_factor (1): the stance fraction β of the pattern now running:
+            the gait's, blended (smoothstep, as the patterns) over
+            ``transition_s`` after a gait command.
     """
 
     def __init__(self, config: CpgConfig, params: typing.Sequence[CpgParams],
@@ -247,6 +251,15 @@ class CpgCommander(LeafSystem):
             self.DeclareStateOutputPort(f"targets_{joint}", index)
             for joint, index in zip(JOINT_TYPES, self._targets)]
         self._k_port = self.DeclareStateOutputPort("k_vector", self._k)
+        # [β before, β after, blend start, blend time] of the last gait
+        # change.
+        beta = self._libraries[gait].duty_factor
+        self._duty = self.DeclareDiscreteState(BasicVector(
+            [beta, beta, 0.0, 0.0]))
+        self._duty_port = self.DeclareVectorOutputPort(
+            "duty_factor", 1, self._CalcDutyFactor,
+            prerequisites_of_calc={self.time_ticket(),
+                                   self.discrete_state_ticket(self._duty)})
         if update_period_s is not None:
             self.DeclarePeriodicDiscreteUpdateEvent(
                 period_sec=update_period_s, offset_sec=update_period_s,
@@ -269,6 +282,9 @@ class CpgCommander(LeafSystem):
 
     def get_k_vector_output_port(self):
         return self._k_port
+
+    def get_duty_factor_output_port(self):
+        return self._duty_port
 
     # --- Queries. ---
 
@@ -346,6 +362,21 @@ class CpgCommander(LeafSystem):
                              difference])
         return k_vector, np.asarray(seen, dtype=float), targets
 
+    @staticmethod
+    def DutyFactorAt(duty_state, t: float) -> float:
+        """β at time t from the state [β before, β after, start, blend
+        time] (the smoothstep 3u² - 2u³ of the pattern blends)."""
+        before, after, start, duration = (float(v) for v in duty_state)
+        if duration <= 0.0:
+            return after if t >= start else before
+        u = min(max((t - start) / duration, 0.0), 1.0)
+        return before + (after - before) * u * u * (3.0 - 2.0 * u)
+
+    def _CalcDutyFactor(self, context, output):
+        output.SetAtIndex(0, self.DutyFactorAt(
+            context.get_discrete_state(self._duty).get_value(),
+            context.get_time()))
+
     def _ClipSpeed(self, gait, speed):
         lo, hi = self._libraries[gait].speed_range
         return float(np.clip(speed, lo, hi))
@@ -365,6 +396,14 @@ class CpgCommander(LeafSystem):
             context.get_discrete_state(self._seen).get_value(),
             [context.get_discrete_state(i).get_value()
              for i in self._targets])
+        old_gait = context.get_discrete_state(self._k).get_value()[0]
+        if int(round(k_vector[0])) != int(round(old_gait)):
+            t = context.get_time()
+            beta = self.DutyFactorAt(
+                context.get_discrete_state(self._duty).get_value(), t)
+            discrete_state.get_mutable_vector(self._duty).SetFromVector(
+                [beta, self._libraries[GaitName(k_vector[0])].duty_factor, t,
+                 self._config.transition_s])
         discrete_state.get_mutable_vector(self._k).SetFromVector(k_vector)
         discrete_state.get_mutable_vector(self._seen).SetFromVector(seen)
         for index, P in zip(self._targets, targets):

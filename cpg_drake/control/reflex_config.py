@@ -172,6 +172,15 @@ class PostureConfig:
     gravity, as Eq. 6), with rate damping, a rate limit and an offset limit.
     A stance foot bearing less than ``min_load_N`` is not retracted
     further; a swinging leg's offset decays over ``swing_release_s``.
+
+    The body's target is the gait's designed motion (``follow_design``):
+    the dynamic gaits plan the body's height, pitch and roll over the gait
+    phase (a pronk rises and falls, a bound rocks; the k-library's
+    ``body_motion``), and the module corrects the error from that plan, not
+    from a still body (which would cancel the push-off). ``horizontal``
+    also moves the stance feet along the body's x and y by the rotation
+    (the hip torque of a legged robot's attitude servo): with only one
+    pair of feet down, lengthening the legs alone cannot pitch the body.
     """
 
     enabled: bool = Field(False, "switch the posture module on")
@@ -188,14 +197,21 @@ class PostureConfig:
     height_gain: float = Field(0.5, "foot displacement per m of body "
                                "height error", unit="", ge=0)
     height_rate_gain_s: float = Field(0.03, "damping of the height", ge=0)
-    hip_height_m: float = Field(0.64, "body height the legs hold above the "
-                                "ground plane", gt=0)
+    hip_height_m: typing.Optional[float] = Field(
+        None, "body height the legs hold above the ground plane (null: the "
+        "gait's designed hip height, from its k-library)", gt=0)
+    follow_design: bool = Field(True, "hold the body to the gait's designed "
+                                "motion (height, pitch, roll over the gait "
+                                "phase) rather than still")
+    horizontal: bool = Field(False, "also move the stance feet along the "
+                             "body's x and y by the rotation (hip torque)")
     min_load_N: float = Field(150.0, "a stance foot under this load is not "
                               "retracted further", ge=0)
     search_rate_mps: float = Field(0.0, "a stance foot under min_load_N "
                                    "extends at this speed to find the "
                                    "ground (0: it only holds)", ge=0)
-    max_offset_m: float = Field(0.08, "largest vertical foot offset", gt=0)
+    max_offset_m: float = Field(0.08, "largest foot offset along each "
+                                "axis", gt=0)
     max_rate_mps: float = Field(0.6, "fastest change of a foot's offset",
                                 gt=0)
     swing_release_s: float = Field(0.06, "time constant of a swinging "
@@ -304,7 +320,10 @@ class ContactPhaseConfig:
     (loaded after ``early_fraction`` of its swing) ends the swing faster; a
     foot that has not landed when its stance begins holds the phase (for at
     most ``max_hold_s``) until it does; and a coupling pulls the legs'
-    relative phases back to the gait's.
+    relative phases back to the gait's. With ``common_clock`` the rules
+    move the gait's clock (every leg by the legs' mean) instead of each
+    leg's: the flight gaits' touchdowns are set by the flight, and one pair
+    that waits or hurries alone breaks the body's rocking.
     """
 
     enabled: bool = Field(False, "switch the contact-driven phase on")
@@ -324,6 +343,10 @@ class ContactPhaseConfig:
                               ge=0)
     coupling_per_s: float = Field(4.0, "rate at which the legs' relative "
                                   "phases return to the gait's", ge=0)
+    common_clock: typing.Optional[bool] = Field(
+        None, "apply the touchdown rules to the gait's common phase (every "
+        "leg alike) instead of each leg's (null: the gait's design, common "
+        "for the flight gaits)")
 
     def Validate(self, prefix: str = "reflexes.contact_phase") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""

@@ -176,6 +176,7 @@ class StateAnalysisObserver(LeafSystem):
         - body_acceleration
         - foot_forces
         - gait_phase
+        - duty_factor
         output_ports:
         - state_analysis
         - active_reflexes
@@ -187,6 +188,9 @@ class StateAnalysisObserver(LeafSystem):
         body_acceleration (3): body linear acceleration in W (m/s²).
         foot_forces (12): contact force on each foot in W (N).
         gait_phase (4): each leg's phase in [0, 1) (touchdown at 0).
+        duty_factor (1): the running pattern's stance fraction (the
+            CpgCommander's, which follows gait changes); unconnected: the
+            ``duty_factor`` given at construction.
         state_analysis (abstract): the ``StateAnalysis`` of the last tick.
         active_reflexes (3): [rpy, collision, body balance] activations.
     """
@@ -212,6 +216,7 @@ class StateAnalysisObserver(LeafSystem):
                                                        3 * NUM_LEGS)
         self._phase_port = self.DeclareVectorInputPort("gait_phase",
                                                        NUM_LEGS)
+        self._duty_port = self.DeclareVectorInputPort("duty_factor", 1)
         self._state_index = self.DeclareAbstractState(
             AbstractValue.Make(InitialAnalysis(geometry)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(
@@ -232,9 +237,12 @@ class StateAnalysisObserver(LeafSystem):
         return context.get_abstract_state(self._state_index).get_value()
 
     def Analyze(self, t, joint_state, pose, velocity, accel, forces, phase,
-                previous: StateAnalysis) -> StateAnalysis:
-        """One tick of the analysis (pure; also used by the tests)."""
+                previous: StateAnalysis,
+                duty_factor: float | None = None) -> StateAnalysis:
+        """One tick of the analysis (pure; also used by the tests);
+        ``duty_factor`` None: the one given at construction."""
         c = self._config
+        duty = self._duty if duty_factor is None else float(duty_factor)
         g = self._geometry
         q = np.asarray(joint_state[:16]).reshape(4, NUM_LEGS)
         rpy = np.asarray(pose[3:6], dtype=float)
@@ -247,8 +255,8 @@ class StateAnalysisObserver(LeafSystem):
         f_W = np.asarray(forces).reshape(NUM_LEGS, 3)
         f_B = f_W @ R            # rows: Rᵀ f
         phase = np.asarray(phase)
-        in_swing = phase >= self._duty
-        swing_fraction = (phase - self._duty) / (1.0 - self._duty)
+        in_swing = phase >= duty
+        swing_fraction = (phase - duty) / (1.0 - duty)
         mid_swing = in_swing & (
             swing_fraction >= c.collision.liftoff_margin) & (
             swing_fraction <= 1.0 - c.collision.touchdown_margin)
@@ -309,7 +317,7 @@ class StateAnalysisObserver(LeafSystem):
             collision_force_B=collision_force,
             collision_until=collision_until,
             p_WB=np.array(pose[:3], dtype=float), phase=phase.copy(),
-            duty_factor=self._duty, omega_B=omega_B, v_H=v_H, p_BF=p_BF,
+            duty_factor=duty, omega_B=omega_B, v_H=v_H, p_BF=p_BF,
             foot_load=foot_load, loaded=loaded, contact_W=contact_W,
             contact_known=contact_known, ground_rp=ground_rp,
             ground_height=ground_height, **bb)
@@ -379,7 +387,9 @@ class StateAnalysisObserver(LeafSystem):
             self._pose_port.Eval(context), self._velocity_port.Eval(context),
             self._accel_port.Eval(context),
             self._force_port.Eval(context), self._phase_port.Eval(context),
-            self._Analysis(context))
+            self._Analysis(context),
+            float(self._duty_port.Eval(context)[0])
+            if self._duty_port.HasValue(context) else None)
         state.get_mutable_abstract_state(self._state_index).set_value(
             analysis)
 

@@ -21,7 +21,8 @@ from cpg_drake.cpg.fourier import DEFAULT_NUM_HARMONICS
 from cpg_drake.cpg.gaits import GetGait
 from cpg_drake.io import ReadNpz, WriteNpzAtomic
 from cpg_drake.robot.kinematics import DEFAULT_LEG_GEOMETRY, LegGeometry
-from cpg_drake.robot.leg_motion import LegMotionDesign, PatternCoefficients
+from cpg_drake.robot.leg_motion import (BodyMotionSeries, LegMotionDesign,
+                                        PatternCoefficients, SeriesValues)
 from cpg_drake.resources import ModelsDir
 
 @dataclasses.dataclass(frozen=True)
@@ -32,25 +33,69 @@ class GaitMotion:
         period: Stride period T (s).
         duty_factor: Fraction of T each foot is on the ground.
         max_speed: Top of the speed grid (m/s); the stroke v β T must stay
-            within the leg's reach.
+            within the leg's reach, and the grid must leave room above the
+            range for the supervisor's speed boost.
+        speed_range: The speeds the gait is designed and measured for
+            (m/s, docs/gaits.md); the grid from 0 (stepping in place, where
+            every run starts) to ``max_speed`` is wider.
+        design: The foot paths (hip height, body motion, loads).
+        common_clock: The contact-driven phase moves the gait's common
+            clock, not each leg's: in the flight gaits the touchdowns are
+            set by the flight, and one pair waiting for the ground (or
+            hurrying) alone breaks the body's rocking (measured, bound at
+            0.5 m/s: 0.58 of the commanded distance per leg, 1.11 common).
     """
 
     period: float
     duty_factor: float
     max_speed: float
+    speed_range: tuple = (0.2, 1.2)
+    design: LegMotionDesign = LegMotionDesign()
+    common_clock: bool = False
 
+    def GaitData(self) -> dict:
+        """What a k-library keeps of this beyond its patterns."""
+        return {"speed_range": [float(v) for v in self.speed_range],
+                "common_clock": bool(self.common_clock)}
+
+
+# The dynamic gaits' designs: the legs push with half-sine loads and the
+# body moves as those loads make it (height, pitch, roll, flights), with
+# the servos' and sliders' deflection under the load in the patterns
+# (leg_motion.py). Short periods keep the bound's and the jump's rocking
+# small (it grows as T²: ±12° planned at T = 0.35 s, ±15° at 0.4 s). The
+# pronk's plan also carries the legs' own momentum: its four legs swing
+# forward together in the flight, which pitches the body nose-down, and a
+# plan without it lands front feet first and loses a third of the stride
+# to the rocking that follows (measured at 0.8 m/s: 0.79 of the commanded
+# distance without, 1.06 with; peak foot force 3.2 kN, 1.6 kN). The bound
+# and the jump rock less than their plan already; adding the legs'
+# momentum to it (±16° for the bound) makes the bound fall and the jump
+# overshoot its speed by a third.
+_DYNAMIC = LegMotionDesign(body_dynamics=True, attitude_dynamics=True,
+                           load_compensation=True)
+_PRONK = dataclasses.replace(_DYNAMIC, leg_momentum=True)
 
 # A short trot period keeps the open-loop trot from toppling about its
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
 # low speed and, measured over 10 rock-bar seeds, turns 5/10 crossings into
 # 9/10 (β = 0.65 is worse again). The walk needs its three-foot support.
 GAIT_MOTIONS = {
-    "walk": GaitMotion(period=0.8, duty_factor=0.75, max_speed=0.7),
-    "trot": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5),
-    "pace": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5),
-    "jump": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.5),
-    "bound": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.5),
-    "pronk": GaitMotion(period=0.5, duty_factor=0.5, max_speed=1.5),
+    "walk": GaitMotion(period=0.8, duty_factor=0.75, max_speed=0.7,
+                       speed_range=(0.2, 0.6)),
+    "trot": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5,
+                       speed_range=(0.2, 1.2)),
+    "pace": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5,
+                       speed_range=(0.2, 1.2)),
+    "jump": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
+                       speed_range=(0.3, 0.8), design=_DYNAMIC,
+                       common_clock=True),
+    "bound": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
+                        speed_range=(0.3, 0.8), design=_DYNAMIC,
+                        common_clock=True),
+    "pronk": GaitMotion(period=0.4, duty_factor=0.6, max_speed=1.2,
+                        speed_range=(0.3, 0.8), design=_PRONK,
+                        common_clock=True),
 }
 SPEED_STEP = 0.1
 DEFAULT_STEP_HEIGHTS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.14, 0.16)
@@ -64,7 +109,13 @@ def DefaultSpeeds(gait: str) -> tuple:
 
 @dataclasses.dataclass(frozen=True)
 class KLibrary:
-    """Coefficients a, b of shape (speeds, heights, 4 joints, 4 legs, N+1)."""
+    """Coefficients a, b of shape (speeds, heights, 4 joints, 4 legs, N+1),
+    the leg-motion design they were made with, and the body motion that
+    design plans (``body_motion``: per speed and step height, the Fourier
+    series over the gait phase of the body's height, pitch, roll and
+    fore-aft offset about its steady motion,
+    ``cpg_drake.robot.leg_motion.BodyMotionSeries``; zero for the walking
+    gaits, which hold the body still)."""
 
     gait: str
     period: float
@@ -74,6 +125,8 @@ class KLibrary:
     a: np.ndarray
     b: np.ndarray
     design: dict
+    body_motion: np.ndarray | None = None
+    gait_data: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         shape = (len(self.speeds), len(self.step_heights), 4, 4)
@@ -88,6 +141,49 @@ class KLibrary:
                                  f"increasing")
         if not (np.all(np.isfinite(self.a)) and np.all(np.isfinite(self.b))):
             raise ValueError(f"KLibrary {self.gait}: non-finite coefficients")
+        if self.body_motion is None:
+            object.__setattr__(self, "body_motion", np.zeros(
+                shape[:2] + (4, 1), dtype=complex))
+        motion = np.asarray(self.body_motion)
+        if motion.ndim != 4 or motion.shape[:3] != shape[:2] + (4,) \
+                or not np.all(np.isfinite(motion)):
+            raise ValueError(f"KLibrary {self.gait}: body_motion of shape "
+                             f"{motion.shape} does not match the grid "
+                             f"{shape[:2]}")
+
+    @property
+    def operating_speeds(self) -> tuple[float, float]:
+        """The speeds the gait is designed for (``GaitMotion.speed_range``;
+        the grid's range for a library without it)."""
+        lo, hi = self.gait_data.get("speed_range", self.speed_range)
+        return float(lo), float(hi)
+
+    @property
+    def common_clock(self) -> bool:
+        """``GaitMotion.common_clock`` of the gait."""
+        return bool(self.gait_data.get("common_clock", False))
+
+    @property
+    def hip_height_m(self) -> float:
+        """The mean hip height the design holds the body at."""
+        return float(self.design.get("hip_height_m",
+                                     LegMotionDesign().hip_height_m))
+
+    def BodyMotion(self, speed: float, step_height: float, tau,
+                   rates: bool = False):
+        """The designed body height offset (m), pitch, roll (rad) and
+        fore-aft offset (m) at the gait phases τ for the stride ``speed``
+        and ``step_height`` (both clipped to the grid), shape (4,) +
+        τ.shape; with ``rates`` also their time derivatives."""
+        def Weights(grid, value, name):
+            i, w = _Bracket(grid, float(np.clip(value, grid[0], grid[-1])),
+                            name, self.gait)
+            return ((i, 1.0 - w), (min(i + 1, len(grid) - 1), w))
+        Z = sum(ws * wh * self.body_motion[i, j]
+                for i, ws in Weights(self.speeds, speed, "speed_mps")
+                for j, wh in Weights(self.step_heights, step_height,
+                                     "step_height_m"))
+        return SeriesValues(Z, tau, self.period if rates else None)
 
     @property
     def speed_range(self) -> tuple[float, float]:
@@ -123,20 +219,28 @@ class KLibrary:
                        period=np.array(self.period),
                        duty_factor=np.array(self.duty_factor),
                        gait=np.array(self.gait),
-                       design_json=np.array(json.dumps(self.design)))
+                       design_json=np.array(json.dumps(self.design)),
+                       body_motion_re=np.real(self.body_motion),
+                       body_motion_im=np.imag(self.body_motion),
+                       gait_json=np.array(json.dumps(self.gait_data)))
 
     @classmethod
     def Load(cls, path) -> "KLibrary":
         data = ReadNpz(path, what="k-library file",
                        required=("a", "b", "speeds", "step_heights",
                                  "period", "duty_factor", "gait"))
+        motion = None
+        if "body_motion_re" in data and "body_motion_im" in data:
+            motion = data["body_motion_re"] + 1j * data["body_motion_im"]
         try:
             return cls(gait=str(data["gait"]), period=float(data["period"]),
                        duty_factor=float(data["duty_factor"]),
                        speeds=data["speeds"],
                        step_heights=data["step_heights"],
                        a=data["a"], b=data["b"],
-                       design=json.loads(str(data.get("design_json", "{}"))))
+                       design=json.loads(str(data.get("design_json", "{}"))),
+                       body_motion=motion,
+                       gait_data=json.loads(str(data.get("gait_json", "{}"))))
         except (TypeError, ValueError) as e:
             raise ValueError(f"k-library file {path} is corrupt: {e}") \
                 from None
@@ -171,7 +275,7 @@ def BuildKLibrary(gait: str, period: float | None = None,
     motion = GAIT_MOTIONS[g.name]
     period = motion.period if period is None else period
     duty = motion.duty_factor if duty_factor is None else duty_factor
-    design = design or LegMotionDesign()
+    design = design or motion.design
     geometry = geometry or DEFAULT_LEG_GEOMETRY
     speeds = np.asarray(DefaultSpeeds(g.name) if speeds is None else speeds,
                         dtype=float)
@@ -182,10 +286,15 @@ def BuildKLibrary(gait: str, period: float | None = None,
     for i, v in enumerate(speeds):
         for j, h in enumerate(heights):
             a[i, j], b[i, j] = PatternCoefficients(
-                v, h, period, duty, design, geometry, num_harmonics)
+                v, h, period, duty, design, geometry, num_harmonics,
+                phase_offsets=g.phase_offsets)
+    motion_series = np.stack([np.stack([
+        BodyMotionSeries(v, period, duty, g.phase_offsets, design, geometry,
+                         h) for h in heights]) for v in speeds])
     return KLibrary(gait=g.name, period=period, duty_factor=duty,
                     speeds=speeds, step_heights=heights, a=a, b=b,
-                    design=json.loads(json.dumps(dataclasses.asdict(design))))
+                    design=json.loads(json.dumps(dataclasses.asdict(design))),
+                    body_motion=motion_series, gait_data=motion.GaitData())
 
 
 _LOADED: dict = {}

@@ -31,9 +31,11 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.systems.primitives import (LogVectorOutput, MatrixGain,
+                                        TrajectorySource)
 
 from cpg_drake.control.controller import (AddCpgController,
                                           AddReflexController, AddSensors,
@@ -45,6 +47,7 @@ from cpg_drake.robot.leg_motion import LegMotionDesign
 from cpg_drake.robot.model import (JOINT_TYPES, AddQuadruped,
                                    QuadrupedIndices, SetStandingState)
 from cpg_drake.robot.terrain import AddTerrain
+from cpg_drake.simulation.energy import ActuatorWork
 from cpg_drake.simulation.fall import FallDetector
 from cpg_drake.simulation.pushes import PushProfile, PushStartTimes
 
@@ -67,6 +70,8 @@ class QuadrupedDiagram:
     reflex_controller: ReflexController
     supervisor: object = None
     visualizer: object = None
+    actuator_work: object = None
+    robot_mass_kg: float = 0.0
 
     @property
     def units(self) -> list:
@@ -98,20 +103,31 @@ class QuadrupedDiagram:
             else:
                 t = log.sample_times().copy()
         logs["t"] = t if t is not None else np.zeros(0)
+        logs["robot_mass_kg"] = np.array(self.robot_mass_kg)
         return logs
 
 
-def _SetDefaultStance(built: QuadrupedDiagram, scenario) -> None:
+def _SetDefaultStance(built: QuadrupedDiagram, scenario, library) -> None:
     """The plant's default state: standing at the scenario's start, the
     feet on the ground, the joints in the CPG's first pose (stepping in
-    place, t = 0)."""
+    place, t = 0), the body where the gait's design has it then (its
+    height, pitch and roll at the gait phase 0: a bound starts rocked)."""
     context = built.diagram.CreateDefaultContext()
     plant = built.plant
     plant_context = plant.GetMyMutableContextFromRoot(context)
     x0, y0 = scenario.initial.x_m, scenario.initial.y_m
     ground = float(built.terrain.HeightAtPoint(x0, y0))
-    SetStandingState(plant, plant_context, hip_height=built.design.hip_height_m,
+    height, pitch, roll, _ = library.BodyMotion(
+        0.0, scenario.cpg.step_height_m, 0.0)
+    SetStandingState(plant, plant_context,
+                     hip_height=built.design.hip_height_m + float(height),
                      x=x0, y=y0, ground_z=ground, model=built.indices.model)
+    if pitch or roll:
+        body = plant.get_body(built.indices.body_index)
+        X_WB = plant.GetFreeBodyPose(plant_context, body)
+        plant.SetFreeBodyPose(plant_context, body, RigidTransform(
+            RollPitchYaw(float(roll), float(pitch), 0.0),
+            X_WB.translation()))
     q = plant.GetPositions(plant_context).copy()
     commanded = built.cpg.CommandedPositions(context)
     for k in range(len(JOINT_TYPES)):
@@ -119,8 +135,26 @@ def _SetDefaultStance(built: QuadrupedDiagram, scenario) -> None:
     plant.SetDefaultPositions(q)
 
 
+def _AddActuatorWork(builder, plant, indices, scenario):
+    """The actuators' torques in command layout (``actuation``) and their
+    work (``ActuatorWork``), from the plant's net actuation."""
+    actuation = plant.get_net_actuation_output_port(indices.model)
+    to_command = builder.AddNamedSystem(
+        "actuation_in_command_order",
+        MatrixGain(indices.command_to_actuation.T))
+    builder.Connect(actuation, to_command.get_input_port())
+    step = scenario.plant_config.time_step or \
+        scenario.simulator_config.max_step_size
+    work = builder.AddNamedSystem("actuator_work", ActuatorWork(
+        indices.ActuatedStateSelector()[indices.num_actuators:], step))
+    builder.Connect(actuation, work.GetInputPort("actuation"))
+    builder.Connect(plant.get_state_output_port(),
+                    work.GetInputPort("state"))
+    return to_command, work
+
+
 def _AddLoggers(builder, built_parts, scenario) -> dict:
-    sensors, cpg, reflex, plant = built_parts
+    sensors, cpg, reflex, plant, energy = built_parts
     dt = scenario.output.log_period_s
     body, feet = sensors.body, sensors.feet
     loggers = {
@@ -155,6 +189,11 @@ def _AddLoggers(builder, built_parts, scenario) -> dict:
         # The full [q; v], for replays and videos.
         "plant_state": LogVectorOutput(plant.get_state_output_port(),
                                        builder, dt),
+        # Joint torques ([joint type, leg] layout) and their work (J).
+        "actuation": LogVectorOutput(energy[0].get_output_port(), builder,
+                                     dt),
+        "actuator_work": LogVectorOutput(energy[1].GetOutputPort("work"),
+                                         builder, dt),
     }
     for joint, unit in zip(JOINT_TYPES, cpg.units):
         loggers[f"neurons_{joint}"] = LogVectorOutput(
@@ -190,7 +229,8 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         stride_transition_s=scenario.heading.transition_s)
     sensors = AddSensors(builder, plant, indices)
     reflex_controller = AddReflexController(
-        builder, cpg, sensors, scenario.reflexes, library.duty_factor)
+        builder, cpg, sensors, scenario.reflexes, library.duty_factor,
+        scenario.cpg.step_height_m)
     supervisor = None
     if supervised:
         supervisor = AddWalkingSupervisor(
@@ -213,8 +253,9 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         builder.Connect(pushes.get_output_port(),
                         plant.get_applied_generalized_force_input_port())
 
-    loggers = _AddLoggers(builder, (sensors, cpg, reflex_controller, plant),
-                          scenario)
+    energy = _AddActuatorWork(builder, plant, indices, scenario)
+    loggers = _AddLoggers(builder, (sensors, cpg, reflex_controller, plant,
+                                    energy), scenario)
     visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
@@ -229,6 +270,9 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
         indices=indices, terrain=terrain, cpg=cpg, sensors=sensors,
         loggers=loggers, design=design, push_times=push_times,
         fall_detector=fall_detector, reflex_controller=reflex_controller,
-        supervisor=supervisor, visualizer=visualizer)
-    _SetDefaultStance(built, scenario)
+        supervisor=supervisor, visualizer=visualizer,
+        actuator_work=energy[1],
+        robot_mass_kg=float(plant.CalcTotalMass(
+            plant.CreateDefaultContext(), [indices.model])))
+    _SetDefaultStance(built, scenario, library)
     return built

@@ -8,6 +8,7 @@ import typing
 import numpy as np
 
 from cpg_drake.config_fields import Field, ValidateFields
+from cpg_drake.simulation.energy import CostOfTransport
 
 
 @dataclasses.dataclass
@@ -18,10 +19,12 @@ class CriteriaConfig:
     profile asks for in the time simulated (the start-up ramp and the speed
     commands included, ``CommandedDistance``). A criterion the time
     simulated cannot judge (e.g. a recovery window past the end of the run)
-    is reported as not judged and does not fail the run.
+    is reported as not judged and does not fail the run. By default a run
+    must cover half the commanded distance: one that stands, steps in place
+    or goes backwards has not walked, whatever else it did.
     """
 
-    min_progress_ratio: float = Field(0.0, "least distance walked over "
+    min_progress_ratio: float = Field(0.5, "least distance walked over "
                                       "the commanded distance (0: not "
                                       "checked)", unit="", ge=0, le=2)
     max_lateral_drift_per_10m: typing.Optional[float] = Field(
@@ -128,6 +131,7 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
         "final_yaw_deg": float(np.degrees(rpy[2, -1])),
         "mean_body_height_m": float(np.mean(z)),
     })
+    m.update(GaitMetrics(scenario, logs, k))
     recoveries = []
     limit = math.radians(scenario.criteria.push_recovery_roll_deg)
     for start, end in push_intervals:
@@ -148,6 +152,45 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
         m["max_abs_roll_during_push_deg"] = float(np.degrees(np.max(
             np.abs(rpy[0][t >= push_intervals[0][0]])))) if t[-1] >= \
             push_intervals[0][0] else None
+    return m
+
+
+def GaitMetrics(scenario, logs, start: int = 0) -> dict:
+    """Contact and energy metrics over the samples from ``start`` on (the
+    run after the start-up ramp and one more second, or the whole run if
+    it is shorter): the flight fraction (no foot bearing more than
+    ``reflexes.load_threshold_N``), the peak vertical foot force, and the
+    actuators' work and cost of transport over the distance walked in that
+    window (``cpg_drake.simulation.energy``)."""
+    t = logs["t"]
+    start = int(min(start, max(t.size - 2, 0)))
+    m = {}
+    forces = logs.get("foot_forces")
+    if forces is not None and forces.shape[1] == t.size:
+        fz = forces[2::3, start:]
+        loaded = fz > scenario.reflexes.load_threshold_N
+        m["flight_fraction"] = float(np.mean(~np.any(loaded, axis=0)))
+        m["peak_foot_force_N"] = float(np.max(fz))
+        m["mean_feet_loaded"] = float(np.mean(np.sum(loaded, axis=0)))
+    work = logs.get("actuator_work")
+    mass = float(logs.get("robot_mass_kg", 0.0))
+    if work is not None and work.shape[1] == t.size and mass > 0:
+        x = logs["body_pose_rpy"][0]
+        distance = float(x[-1] - x[start])
+        duration = float(t[-1] - t[start])
+        done = work[:, -1] - work[:, start]
+        m.update({
+            "energy_window_s": duration,
+            "energy_distance_m": distance,
+            "work_net_J": float(done[0]),
+            "work_positive_J": float(done[1]),
+            "mean_net_power_W": float(done[0] / duration) if duration > 0
+            else None,
+            "mean_positive_power_W": float(done[1] / duration)
+            if duration > 0 else None,
+            "cot_mechanical": CostOfTransport(done[0], mass, distance),
+            "cot_positive_work": CostOfTransport(done[1], mass, distance),
+        })
     return m
 
 
