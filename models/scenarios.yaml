@@ -45,28 +45,32 @@ gait_change:
     - {time_s: 8.0, gait: walk}
 
 pace_flat:
-  description: "Pace on flat ground at 0.5 m/s for 10 s"
-  duration_s: 10.0
+  description: "Pace on flat ground at 0.5 m/s for 20 s (the gait's designed controller, docs/gaits.md)"
+  duration_s: 20.0
   speed_mps: 0.5
   cpg: {gait: pace}
+  criteria: {min_progress_ratio: 0.85, max_lateral_drift_per_10m: 0.5}
 
 bound_flat:
-  description: "Bound on flat ground at 0.5 m/s for 10 s"
-  duration_s: 10.0
+  description: "Bound on flat ground at 0.5 m/s for 20 s (the gait's designed controller, docs/gaits.md)"
+  duration_s: 20.0
   speed_mps: 0.5
   cpg: {gait: bound}
+  criteria: {min_progress_ratio: 0.85, max_lateral_drift_per_10m: 0.5}
 
 jump_flat:
-  description: "Jump gait on flat ground at 0.5 m/s for 10 s"
-  duration_s: 10.0
+  description: "Jump gait on flat ground at 0.5 m/s for 20 s (the gait's designed controller, docs/gaits.md)"
+  duration_s: 20.0
   speed_mps: 0.5
   cpg: {gait: jump}
+  criteria: {min_progress_ratio: 0.85, max_lateral_drift_per_10m: 0.5}
 
 pronk_flat:
-  description: "Pronk on flat ground at 0.5 m/s for 10 s"
-  duration_s: 10.0
+  description: "Pronk on flat ground at 0.5 m/s for 20 s (the gait's designed controller, docs/gaits.md)"
+  duration_s: 20.0
   speed_mps: 0.5
   cpg: {gait: pronk}
+  criteria: {min_progress_ratio: 0.85, max_lateral_drift_per_10m: 0.5}
 
 continuous_check:
   description: "Cross-check: the default trot on a continuous plant (implicit Euler, torque PD), 2 s"

@@ -54,25 +54,41 @@ def test_short_flat_trot_makes_progress_without_falling(tmp_path):
 def test_every_named_scenario_smoke(name):
     """Each named scenario, cut short, meets its own criteria as far as the
     time simulated can judge them (its commands moved into the window, a
-    push kept in it)."""
+    push kept in it). The drift per 10 m is not judged on the 1-4 m of a
+    short run (a sideways step at the start counts 3-10 times); the full
+    runs judge it (test_gait_scenarios_full, slow)."""
     s = LoadScenario(None, name)
     continuous = s.plant_config.time_step == 0
-    # The continuous-plant cross-check runs at ~0.02x real time.
+    # The continuous-plant cross-check runs at ~0.02x real time. The pace
+    # gets going more slowly than the trot (pace_flat: 0.82 of the
+    # commanded distance at 4 s, 0.88 at 6 s, 0.96 over its 20 s).
     duration = 0.05 if continuous else (
-        s.pushes[0].time_s + 1.5 if s.pushes else 4.0)
+        s.pushes[0].time_s + 1.5 if s.pushes else
+        6.0 if name == "pace_flat" else 4.0)
     s.duration_s = duration
+    s.criteria.max_lateral_drift_per_10m = None
     for c in s.commands:
         c.time_s = min(c.time_s, 1.8)
     result = RunScenario(s, None, name)
     m = result.metrics
     assert m["sim_time_s"] == pytest.approx(duration)
-    if name in ("jump_flat", "pronk_flat"):
-        # Known not to locomote yet (docs/gaits.md); they must not crash.
-        assert m["failure_reason"] is None or "fell" in m["failure_reason"]
-        return
     assert m["success"], m["failure_reason"]
     if s.criteria.min_progress_ratio > 0 and not continuous:
         assert m["checks"]["progress"] is not None   # judged, not skipped
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["pace_flat", "bound_flat", "jump_flat",
+                                  "pronk_flat"])
+def test_gait_scenarios_full(name):
+    """Issue 14: each gait's flat scenario, whole (20 s), meets its
+    criteria: 85% of the commanded distance, drift under 0.5 m per 10 m,
+    no fall."""
+    s = LoadScenario(None, name)
+    assert s.criteria.min_progress_ratio >= 0.85
+    assert s.criteria.max_lateral_drift_per_10m <= 0.5
+    m = RunScenario(s, None, name).metrics
+    assert m["success"], m["failure_reason"]
 
 
 def _UnexplainedCommandSteps(logs):

@@ -86,6 +86,11 @@ class CpgConfig:
                        "(tran2009) or coupled Hopf oscillators on the same "
                        "patterns (hopf, docs/hopf.md)", choices=CPG_MODELS)
     gait: str = Field("trot", "the Table I gait", choices=GAIT_NAMES)
+    gait_controller: bool = Field(True, "start from the controller the "
+                                  "gait is designed with (GaitMotion."
+                                  "controller: the pace, bound, jump and "
+                                  "pronk run the modules beyond the paper) "
+                                  "under the scenario's own settings")
     network: str = Field("trained", "the shipped RTRL network or the "
                          "constructed one", choices=("trained", "constructed"))
     step_height_m: float = Field(0.08, "swing height, the second entry of "

@@ -12,6 +12,7 @@ patterns; the paper loads the nearest entry (``interpolate=False``).
 from __future__ import annotations
 
 import dataclasses
+import typing
 import json
 from pathlib import Path
 
@@ -44,6 +45,11 @@ class GaitMotion:
             set by the flight, and one pair waiting for the ground (or
             hurrying) alone breaks the body's rocking (measured, bound at
             0.5 m/s: 0.58 of the commanded distance per leg, 1.11 common).
+        controller: The controller the gait is designed to run with, as
+            scenario fields (``reflexes``, ``heading``, ``speed_control``):
+            they are the defaults of a scenario in this gait
+            (``LoadScenario``), under whatever the scenario itself sets.
+            None: the default controller (the walk and the trot).
     """
 
     period: float
@@ -52,6 +58,7 @@ class GaitMotion:
     speed_range: tuple = (0.2, 1.2)
     design: LegMotionDesign = LegMotionDesign()
     common_clock: bool = False
+    controller: typing.Optional[dict] = None
 
     def GaitData(self) -> dict:
         """What a k-library keeps of this beyond its patterns."""
@@ -76,6 +83,27 @@ _DYNAMIC = LegMotionDesign(body_dynamics=True, attitude_dynamics=True,
                            load_compensation=True)
 _PRONK = dataclasses.replace(_DYNAMIC, leg_momentum=True)
 
+# The controller of models/presets/next.yaml (the modules beyond the
+# paper's reflexes: stance posture toward the designed body motion,
+# contact-driven phase, foot placement, stumble correction, yaw strokes; no
+# RPY or body balance module, which fight the designed rocking). Measured
+# with ``cpg-drake run --scenario-text "{cpg: {gait: G}, speed_mps: 0.5}"``
+# for 8 s, the share of the commanded distance with the default controller
+# / with this one: pace 0.34 / 0.90, bound fell at 1.7 s / 1.04, jump 1.11
+# / 0.99, pronk 1.42 / 1.08 (docs/gaits.md).
+_BEYOND_PAPER = {
+    "reflexes": {"rpy": {"enabled": False},
+                 "body_balance": {"enabled": False},
+                 "posture": {"enabled": True},
+                 "foot_placement": {"enabled": True},
+                 "contact_phase": {"enabled": True},
+                 "stumble": {"enabled": True},
+                 "yaw_stroke": {"enabled": True, "gain": 0.5}},
+    "heading": {"heading_gain_per_s": 2.0, "yaw_rate_gain_s": 0.1,
+                "max_slow_fraction": 0.5},
+    "speed_control": {"max_heading_error_deg": 15},
+}
+
 # A short trot period keeps the open-loop trot from toppling about its
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
 # low speed and, measured over 10 rock-bar seeds, turns 5/10 crossings into
@@ -86,16 +114,16 @@ GAIT_MOTIONS = {
     "trot": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5,
                        speed_range=(0.2, 1.2)),
     "pace": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5,
-                       speed_range=(0.2, 1.2)),
+                       speed_range=(0.2, 1.2), controller=_BEYOND_PAPER),
     "jump": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
                        speed_range=(0.3, 0.8), design=_DYNAMIC,
-                       common_clock=True),
+                       common_clock=True, controller=_BEYOND_PAPER),
     "bound": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_DYNAMIC,
-                        common_clock=True),
+                        common_clock=True, controller=_BEYOND_PAPER),
     "pronk": GaitMotion(period=0.4, duty_factor=0.6, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_PRONK,
-                        common_clock=True),
+                        common_clock=True, controller=_BEYOND_PAPER),
 }
 SPEED_STEP = 0.1
 DEFAULT_STEP_HEIGHTS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.14, 0.16)

@@ -119,13 +119,49 @@ def LoadScenario(filename=None, scenario_name: typing.Optional[str] = None,
     With no name, the result is the defaults (the main job: trot on flat
     ground at 1 m/s for 10 s) plus the text.
 
+    The defaults are those of the scenario's gait: a gait designed with its
+    own controller (``GaitMotion.controller``: the pace, bound, jump and
+    pronk) starts from it, and the named scenario and the text apply over
+    it (``cpg.gait_controller: false`` keeps the plain defaults).
+
     ``text_source`` names where the text came from in error messages.
 
     Raises:
         ValueError: an unknown scenario, an unknown or mistyped key, or an
             out-of-range value, with a message naming it.
     """
-    result = Scenario()
+    result = _LoadOnto(Scenario(), filename, scenario_name, scenario_text,
+                       text_source)
+    controller = _GaitController(result)
+    if controller:
+        # The gait's designed controller as the defaults, the scenario's
+        # own settings over it.
+        defaults = _Load(lambda: yaml_load_typed(
+            schema=Scenario, data=_FlowYaml(controller),
+            defaults=Scenario()), f"the {result.cpg.gait} gait's controller")
+        result = _LoadOnto(defaults, filename, scenario_name, scenario_text,
+                           text_source)
+    ValidateScenario(result)
+    return result
+
+
+def _GaitController(scenario) -> typing.Optional[dict]:
+    """``GaitMotion.controller`` of the scenario's gait, if it asks for it
+    (``cpg.gait_controller``)."""
+    from cpg_drake.robot.klibrary import GAIT_MOTIONS
+    motion = GAIT_MOTIONS.get(scenario.cpg.gait)
+    if motion is None or not scenario.cpg.gait_controller:
+        return None
+    return motion.controller
+
+
+def _FlowYaml(data) -> str:
+    import yaml
+    return yaml.safe_dump(data, default_flow_style=True)
+
+
+def _LoadOnto(result, filename, scenario_name, scenario_text, text_source):
+    """The named scenario and the text applied over ``result``."""
     if scenario_name is not None:
         path = Path(filename) if filename else DefaultScenariosFile()
         scenarios = _ReadScenarioFile(path)
@@ -147,7 +183,6 @@ def LoadScenario(filename=None, scenario_name: typing.Optional[str] = None,
         result = _Load(lambda: yaml_load_typed(
             schema=Scenario, data=scenario_text, defaults=result),
             text_source)
-    ValidateScenario(result)
     return result
 
 
