@@ -25,7 +25,8 @@ def _Load(name):
 
 @pytest.mark.parametrize("name", ["build_diagram", "run_scenario",
                                   "train_gait", "profile_controller",
-                                  "bench_in_plant", "hopf_coupling"])
+                                  "bench_in_plant", "hopf_coupling",
+                                  "gait_cot", "gait_transitions"])
 def test_script_has_usage_docstring_and_help(name, capsys):
     module = _Load(name)
     assert module.__doc__ and f"scripts/{name}.py" in module.__doc__
@@ -162,3 +163,25 @@ def test_bench_in_plant_prints_every_unit_kind(capsys):
         in_loop, alone, ratio = (float(v) for v in line.split()[1:])
         assert alone > 0 and ratio == pytest.approx(in_loop / alone,
                                                     rel=0.01, abs=0.01)
+
+
+def test_gait_cot_quick_writes_rows_and_plot(tmp_path, capsys):
+    module = _Load("gait_cot")
+    assert module.main(["--quick", "--gaits", "bound", "--out",
+                        str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "gait_cot.json").read_text())
+    assert len(rows) == 1 and rows[0]["gait"] == "bound"
+    assert rows[0]["sim_time_s"] == pytest.approx(1.0)
+    assert rows[0]["peak_foot_force_N"] > 0
+    assert (tmp_path / "gait_cot.png").stat().st_size > 10_000
+
+
+def test_gait_transitions_quick_judges_one_pair(tmp_path, capsys):
+    module = _Load("gait_transitions")
+    assert module.main(["--quick", "--gaits", "trot", "walk", "--out",
+                        str(tmp_path)]) == 0
+    rows = json.loads((tmp_path / "transitions.json").read_text())
+    assert [(r["from"], r["to"]) for r in rows] == [("trot", "walk")]
+    assert {"fell", "continuous", "transition_time_s",
+            "success"} <= set(rows[0])
+    assert (tmp_path / "transitions.png").stat().st_size > 5_000

@@ -1,0 +1,218 @@
+#!/usr/bin/env python3
+"""Run-time transitions between every ordered pair of the six Table I gaits
+at a common speed (issue 14), and a 6x6 figure of the outcomes.
+
+    python scripts/gait_transitions.py [--gaits walk trot ...] [--speed 0.5]
+        [--switch 4] [--duration 8] [--controller next|gait] [--out DIR]
+        [--reuse [--rejudge]] [--quick]
+
+Each pair (A, B) is the default scenario in gait A at ``--speed`` with one
+command, ``{time_s: SWITCH, gait: B}`` (the CPG blends the networks and
+patterns over ``cpg.transition_s``). ``--controller next`` (default) runs
+every pair with models/presets/next.yaml's controller, the one the pace,
+bound, jump and pronk are designed with (``GaitMotion.controller``), so
+that both gaits of a pair run with the controller they work with (the walk
+and the trot also walk with it); ``gait`` keeps the starting gait's own
+defaults. Runs are one after the other (one simulation at a time).
+
+Judged per pair, after the switch: no fall; the joint commands continuous
+(the largest step |Δq - q̇ Δt| between 2 ms log samples from the switch
+to 0.5 s after the blend under twice the largest one of the steady gaits,
+in the second before the switch and the run's last second: the check
+tests/test_walking.py makes for the trot-to-walk change, with the
+reflexes on); and the
+transition time: from the switch until the forward speed (over one second)
+is within 25% of the command and stays there to the end of the run (None:
+not recovered). A pair succeeds with no fall, continuous commands and the
+speed recovered within 2 s.
+
+Writes DIR/<A>_to_<B>/ (each run's outputs), DIR/transitions.json and
+DIR/transitions.png (the matrix: green succeeded, orange no fall but
+not recovered in 2 s or a command jump, red fell; the number is the
+transition time in s, or the time of the fall after the switch).
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cpg_drake.cpg.gaits import GAITS
+from cpg_drake.resources import ModelsDir
+
+LOG_PERIOD_S = 0.002
+
+
+def Text(a, b, speed, switch, duration, controller) -> str:
+    data = {}
+    if controller == "next":
+        data.update(yaml.safe_load(
+            (ModelsDir() / "presets" / "next.yaml").read_text()))
+    data.update({"cpg": {"gait": a, "gait_controller": controller == "gait"},
+                 "speed_mps": speed, "duration_s": duration,
+                 "commands": [{"time_s": switch, "gait": b}],
+                 "output": {"log_period_s": LOG_PERIOD_S},
+                 "criteria": {"min_progress_ratio": 0.0}})
+    return yaml.safe_dump(data, default_flow_style=True)
+
+
+def Judge(logs, metrics, speed, switch, blend_s: float = 1.0) -> dict:
+    t = logs["t"]
+    q, v = logs["joint_command"][:16], logs["joint_command"][16:]
+    predicted = 0.5 * (v[:, 1:] + v[:, :-1]) * np.diff(t)
+    unexplained = np.max(np.abs(np.diff(q, axis=1) - predicted), axis=0)
+    tt = t[1:]
+    # The reference: the steady steps of both gaits (the second before the
+    # switch and the run's last second: the reflexes' offsets make steps
+    # of their own, larger in some gaits); judged: the blend and 0.5 s
+    # after it.
+    before = unexplained[(tt > switch - 1.0) & (tt <= switch)]
+    late = unexplained[(tt > tt[-1] - 1.0) & (tt > switch + blend_s + 0.5)]
+    after = unexplained[(tt > switch) & (tt <= switch + blend_s + 0.5)]
+    steady = max([float(w.max()) for w in (before, late) if w.size],
+                 default=0.0)
+    jump = float(after.max()) if after.size else 0.0
+    continuous = bool(jump < max(2 * steady, 1e-3))
+    x = logs["body_pose_rpy"][0]
+    window = int(round(1.0 / LOG_PERIOD_S))
+    recovered = None
+    if t.size > window and not metrics["fell"]:
+        v_mean = (x[window:] - x[:-window]) / (t[window:] - t[:-window])
+        t_mid = t[window:]                  # the window's end
+        ok = np.abs(v_mean - speed) <= 0.25 * speed
+        after_switch = t_mid >= switch
+        bad = np.nonzero(after_switch & ~ok)[0]
+        if not ok[after_switch].size:
+            recovered = None
+        elif bad.size == 0:
+            recovered = 0.0
+        elif bad[-1] + 1 < t_mid.size:
+            recovered = float(t_mid[bad[-1] + 1] - switch)
+    fell_after = (float(metrics["sim_time_s"]) - switch
+                  if metrics["fell"] else None)
+    return {"fell": bool(metrics["fell"]), "fell_after_switch_s": fell_after,
+            "failure_reason": metrics["failure_reason"],
+            "continuous": continuous, "command_step_after": jump,
+            "command_step_steady": steady, "transition_time_s": recovered,
+            "success": bool(not metrics["fell"] and continuous and
+                            recovered is not None and recovered <= 2.0)}
+
+
+def RunPair(a, b, args) -> dict:
+    from cpg_drake.simulation.run import RunScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
+    run_dir = args.out / f"{a}_to_{b}"
+    path = run_dir / "pair.json"
+    if args.reuse and path.exists():
+        row = json.loads(path.read_text())
+        if args.rejudge and (run_dir / "logs.npz").exists():
+            logs = dict(np.load(run_dir / "logs.npz"))
+            m = json.loads((run_dir / "metrics.json").read_text())
+            row.update(Judge(logs, m, row["speed_mps"], row["switch_s"]))
+            row.pop("command_step_before", None)
+            path.write_text(json.dumps(row, indent=1))
+        return row
+    s = LoadScenario(scenario_text=Text(a, b, args.speed, args.switch,
+                                        args.duration, args.controller))
+    result = RunScenario(s, run_dir, f"{a} to {b}")
+    m = result.metrics
+    row = {"from": a, "to": b, "speed_mps": args.speed,
+           "switch_s": args.switch, "controller": args.controller}
+    if result.logs is None:
+        row.update({"fell": False, "success": False,
+                    "failure_reason": m["failure_reason"]})
+    else:
+        row.update(Judge(result.logs, m, args.speed, args.switch))
+    row["distance_m"] = m.get("distance_m")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(row, indent=1))
+    return row
+
+
+def Plot(rows, gaits, path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n = len(gaits)
+    color = np.ones((n, n, 3))
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    for r in rows:
+        i, j = gaits.index(r["from"]), gaits.index(r["to"])
+        if r["success"]:
+            c, label = (0.55, 0.85, 0.55), f"{r['transition_time_s']:.1f}"
+        elif r["fell"]:
+            c = (0.95, 0.5, 0.5)
+            label = (f"fell\n+{r['fell_after_switch_s']:.1f}"
+                     if r.get("fell_after_switch_s") is not None else "fell")
+        else:
+            c = (1.0, 0.8, 0.45)
+            tt = r.get("transition_time_s")
+            label = ("no rec." if tt is None else f"{tt:.1f}") + \
+                ("" if r.get("continuous", True) else "\njump")
+        color[i, j] = c
+        ax.text(j, i, label, ha="center", va="center", fontsize=8)
+    for k in range(n):
+        color[k, k] = (0.85, 0.85, 0.85)
+    ax.imshow(color)
+    ax.set_xticks(range(n), gaits)
+    ax.set_yticks(range(n), gaits)
+    ax.set_xlabel("to")
+    ax.set_ylabel("from")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--gaits", nargs="+", default=list(GAITS),
+                   choices=list(GAITS))
+    p.add_argument("--speed", type=float, default=0.5)
+    p.add_argument("--switch", type=float, default=4.0,
+                   help="time of the gait command, s (default 4)")
+    p.add_argument("--duration", type=float, default=8.0)
+    p.add_argument("--controller", choices=("next", "gait"), default="next")
+    p.add_argument("--out", type=Path, default=Path("gait_transitions"))
+    p.add_argument("--reuse", action="store_true",
+                   help="keep pairs whose pair.json is already in --out")
+    p.add_argument("--rejudge", action="store_true",
+                   help="with --reuse, judge the kept runs again from their "
+                        "logs.npz")
+    p.add_argument("--quick", action="store_true",
+                   help="one pair (the first two gaits), switch at 0.5 s, "
+                        "1 s")
+    args = p.parse_args(argv)
+    gaits = list(args.gaits)
+    pairs = [(a, b) for a in gaits for b in gaits if a != b]
+    if args.quick:
+        pairs = pairs[:1]
+        args.switch, args.duration = 0.5, 1.0
+    if not 0 < args.switch < args.duration:
+        p.error("--switch must be inside (0, --duration)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for a, b in pairs:
+        row = RunPair(a, b, args)
+        rows.append(row)
+        print(f"{a:5s} -> {b:5s}: {'ok  ' if row['success'] else 'FAIL'} "
+              f"fell {row['fell']}, continuous {row.get('continuous')}, "
+              f"transition {row.get('transition_time_s')} s, "
+              f"{row.get('failure_reason') or ''}", flush=True)
+    (args.out / "transitions.json").write_text(json.dumps(rows, indent=1))
+    ok = sum(r["success"] for r in rows)
+    Plot(rows, gaits, args.out / "transitions.png",
+         f"gait transitions at {args.speed} m/s, switch at {args.switch} s "
+         f"({args.controller} controller): {ok}/{len(rows)} succeeded")
+    print(f"{ok}/{len(rows)} succeeded; wrote {args.out / 'transitions.json'}"
+          f" and {args.out / 'transitions.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
