@@ -59,12 +59,9 @@ def test_every_named_scenario_smoke(name):
     runs judge it (test_gait_scenarios_full, slow)."""
     s = LoadScenario(None, name)
     continuous = s.plant_config.time_step == 0
-    # The continuous-plant cross-check runs at ~0.02x real time. The pace
-    # gets going more slowly than the trot (pace_flat: 0.82 of the
-    # commanded distance at 4 s, 0.88 at 6 s, 0.96 over its 20 s).
+    # The continuous-plant cross-check runs at ~0.02x real time.
     duration = 0.05 if continuous else (
-        s.pushes[0].time_s + 1.5 if s.pushes else
-        6.0 if name == "pace_flat" else 4.0)
+        s.pushes[0].time_s + 1.5 if s.pushes else 4.0)
     s.duration_s = duration
     s.criteria.max_lateral_drift_per_10m = None
     for c in s.commands:

@@ -103,6 +103,10 @@ _BEYOND_PAPER = {
                 "max_slow_fraction": 0.5},
     "speed_control": {"max_heading_error_deg": 15},
 }
+# The pace at the top of its range needs the higher swing (10 s at
+# 1.2 m/s: fell at 7.5 s with 0.08 m, 0.94 of the commanded distance with
+# 0.10 m; at 0.2, 0.5 and 0.7 m/s 0.94, 0.95, 0.96 with 0.10 m).
+_PACE = {**_BEYOND_PAPER, "cpg": {"step_height_m": 0.10}}
 
 # A short trot period keeps the open-loop trot from toppling about its
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
@@ -114,7 +118,7 @@ GAIT_MOTIONS = {
     "trot": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5,
                        speed_range=(0.2, 1.2)),
     "pace": GaitMotion(period=0.5, duty_factor=0.6, max_speed=1.5,
-                       speed_range=(0.2, 1.2), controller=_BEYOND_PAPER),
+                       speed_range=(0.2, 1.2), controller=_PACE),
     "jump": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
                        speed_range=(0.3, 0.8), design=_DYNAMIC,
                        common_clock=True, controller=_BEYOND_PAPER),
