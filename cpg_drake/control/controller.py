@@ -322,8 +322,16 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
         builder.Connect(sensors.Port(name), observer.GetInputPort(name))
     builder.Connect(cpg.get_phase_output_port(),
                     observer.GetInputPort("gait_phase"))
-    builder.Connect(cpg.commander.get_duty_factor_output_port(),
-                    observer.GetInputPort("duty_factor"))
+    # The running pattern's stance fraction (blended after a gait command)
+    # in a run with a flight gait (bound, jump, pronk: beta = 0.4 against
+    # the walking gaits' 0.6-0.75). A run of the walk, the trot and the
+    # pace alone keeps the starting gait's beta, as before: on main's
+    # default controller (posture and contact-driven phase on) the blended
+    # beta moved gait_change (trot, then walk) from 8.02 m to 8.36 m.
+    if any(cpg.commander.Library(g).common_clock
+           for g in cpg.commander.gaits):
+        builder.Connect(cpg.commander.get_duty_factor_output_port(),
+                        observer.GetInputPort("duty_factor"))
     cap = config.max_joint_rate_rad_s
     reflexes = {
         "rpy_balance": RpyBalanceReflex(config.rpy, cap),
