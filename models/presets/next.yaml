@@ -1,5 +1,8 @@
-# The controller planned as the default (being measured): the paper's CPG
-# with the modules beyond the paper's reflexes.
+# The modules beyond the paper's reflexes, as the pace, bound, jump and
+# pronk are designed with (GaitMotion.controller, robot/klibrary.py): the
+# same switches and heading settings as the default controller, kept as a
+# preset so that a flight gait keeps them under the v1 or paper presets'
+# defaults.
 reflexes:
   rpy: {enabled: false}
   body_balance: {enabled: false}
