@@ -65,7 +65,7 @@ def test_walk_and_trot_keep_the_default_controller():
         assert GAIT_MOTIONS[gait].controller is None
         assert not GAIT_MOTIONS[gait].design.body_dynamics
     trot = LoadScenario(scenario_text="{cpg: {gait: trot}}")
-    assert trot.reflexes.rpy.enabled and not trot.reflexes.posture.enabled
+    assert trot.reflexes == LoadScenario().reflexes
 
 
 @pytest.mark.parametrize("gait", ["pace", "bound", "jump", "pronk"])
@@ -73,13 +73,21 @@ def test_gait_controller_is_the_default_under_the_scenario(gait):
     s = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}}}}}")
     assert s.reflexes.posture.enabled and s.reflexes.contact_phase.enabled
     assert not s.reflexes.rpy.enabled
-    # What the scenario sets wins; the switch turns the design off.
+    # What the scenario sets wins over the gait's design ...
     s = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}}}, reflexes: "
-                     f"{{rpy: {{enabled: true}}}}}}")
-    assert s.reflexes.rpy.enabled and s.reflexes.posture.enabled
-    s = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}, "
-                     f"gait_controller: false}}}}")
+                     f"{{rpy: {{enabled: true}}, posture: "
+                     f"{{enabled: false}}}}}}")
     assert s.reflexes.rpy.enabled and not s.reflexes.posture.enabled
+    assert s.reflexes.contact_phase.enabled
+    # ... and the switch turns the design off: the plain defaults (the
+    # pace's design also raises its step to 0.10 m).
+    plain = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}, "
+                         f"gait_controller: false}}}}")
+    assert plain.reflexes == LoadScenario().reflexes
+    designed = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}}}}}")
+    if gait == "pace":
+        assert designed.cpg.step_height_m == pytest.approx(0.10)
+        assert plain.cpg.step_height_m != pytest.approx(0.10)
 
 
 def test_actuator_work_increment_and_cost_of_transport():
