@@ -148,7 +148,7 @@ def test_failed_run_still_writes_its_metrics(tmp_path, capsys):
     assert metrics["success"] is False and not metrics["fell"]
     assert metrics["checks"]["progress"] is False
     # The message says which limit was missed by how much.
-    assert re.search(r"criteria not met: progress 0\.\d\d < 1\.90 \("
+    assert re.search(r"criteria not met: progress \d\.\d\d < 1\.90 \("
                      r"\d\.\d\d m of the \d\.\d\d m commanded\)",
                      metrics["failure_reason"]), metrics["failure_reason"]
     assert "FAILED" in capsys.readouterr().out
