@@ -438,3 +438,19 @@ def test_compare_quick_writes_its_report(tmp_path):
     for name in ("perturbation", "patterns", "transitions", "trials",
                  "robustness"):
         assert (out / f"{name}.png").stat().st_size > 10_000
+
+
+def test_robustness_figure_takes_all_and_none_succeeded(tmp_path):
+    """At n/n the interval's top is the rate to rounding: no negative
+    error bar (matplotlib refuses one)."""
+    from cpg_drake.studies.compare import PlotRobustness
+    from cpg_drake.studies.validate import WilsonInterval
+    low, _ = WilsonInterval(8, 8)
+    sweeps = {"push_sides": {
+        # An interval computed elsewhere may end a rounding under 1.
+        "tran2009": {"success_rate": 1.0, "successes": 8, "completed": 8,
+                     "wilson_95": (low, 1.0 - 1e-16)},
+        "hopf": {"success_rate": 0.0, "successes": 0, "completed": 8,
+                 "wilson_95": WilsonInterval(0, 8)}}}
+    path = PlotRobustness(sweeps, tmp_path / "robustness.png")
+    assert path.stat().st_size > 5_000

@@ -37,7 +37,6 @@ about a minute; its numbers are not the comparison.
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 import typing
@@ -46,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from cpg_drake.io import WriteJsonAtomic, WriteTextAtomic
+from cpg_drake.studies.validate import WilsonInterval
 
 MODELS = ("tran2009", "hopf")
 MODEL_LABELS = {"tran2009": "Tran 2009 (RNN + Fourier)",
@@ -58,7 +58,6 @@ EXTRA_TRIALS = ("gait_change",)
 SWEEPS = ("push_sides.yaml", "rock_bar_seeds.yaml")
 HOPF_OVERRIDES = {"cpg": {"model": "hopf"}}
 LAG_TOLERANCE_CYCLES = 0.05
-WILSON_Z = 1.959963984540054
 _DT = 1e-3
 
 
@@ -119,18 +118,6 @@ class CompareSettings:
                    trials=TRIALS, trial_duration_s=1.0, sweep_points=1,
                    sweep_duration_s=1.0, bench_duration_s=1.0,
                    bench_repeats=1)
-
-
-def WilsonInterval(successes: int, n: int, z: float = WILSON_Z):
-    """The Wilson score interval (low, high) of a success rate; (0, 1) for
-    n = 0."""
-    if n <= 0:
-        return 0.0, 1.0
-    p = successes / n
-    denominator = 1.0 + z * z / n
-    center = (p + z * z / (2 * n)) / denominator
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
-    return max(0.0, center - half), min(1.0, center + half)
 
 
 # ---------------------------------------------------------------------------
@@ -588,7 +575,7 @@ def CompareRobot(out, settings: CompareSettings, parts=PARTS,
             continue
         ok = [r for r in records if r.get("status") == "ok"]
         successes = sum(bool(r.get("success")) for r in ok)
-        low, high = WilsonInterval(successes, len(ok))
+        low, high = WilsonInterval(successes, len(ok)) or (0.0, 1.0)
         reasons = {}
         for r in ok:
             if not r.get("success"):
@@ -1034,8 +1021,10 @@ def PlotRobustness(sweeps, path) -> Path:
             rate = s.get("success_rate")
             low, high = s.get("wilson_95", (0.0, 1.0))
             rates.append(100 * (rate or 0.0))
-            lows.append(100 * ((rate or 0.0) - low))
-            highs.append(100 * (high - (rate or 0.0)))
+            # Clipped: at 0/n or n/n the interval's end is the rate to
+            # rounding, and matplotlib refuses a negative error bar.
+            lows.append(max(0.0, 100 * ((rate or 0.0) - low)))
+            highs.append(max(0.0, 100 * (high - (rate or 0.0))))
             labels.append(f"{s.get('successes', 0)}/{s.get('completed', 0)}")
         x = np.arange(len(names)) + (n - 0.5) * width
         ax.bar(x, rates, width, yerr=[lows, highs], capsize=4,
