@@ -113,7 +113,8 @@ def main(argv=None) -> int:
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--gaits", nargs="+", default=list(GAITS),
-                   choices=list(GAITS))
+                   choices=list(GAITS),
+                   help="the gaits to run (default: all six)")
     p.add_argument("--points", type=int, default=3,
                    help="speeds per gait over its range (default 3)")
     p.add_argument("--speeds", type=float, nargs="+",
@@ -121,7 +122,8 @@ def main(argv=None) -> int:
                         "--points over each gait's range")
     p.add_argument("--duration", type=float, default=10.0,
                    help="simulated time per run, s (default 10)")
-    p.add_argument("--out", type=Path, default=Path("gait_cot"))
+    p.add_argument("--out", type=Path, default=Path("gait_cot"),
+                   help="output directory (default gait_cot)")
     p.add_argument("--reuse", action="store_true",
                    help="keep runs whose metrics.json is already in --out")
     p.add_argument("--quick", action="store_true",

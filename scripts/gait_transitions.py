@@ -172,13 +172,21 @@ def main(argv=None) -> int:
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--gaits", nargs="+", default=list(GAITS),
-                   choices=list(GAITS))
-    p.add_argument("--speed", type=float, default=0.5)
+                   choices=list(GAITS),
+                   help="the gaits whose ordered pairs are run (default: all "
+                        "six)")
+    p.add_argument("--speed", type=float, default=0.5,
+                   help="commanded speed, m/s (default 0.5)")
     p.add_argument("--switch", type=float, default=4.0,
                    help="time of the gait command, s (default 4)")
-    p.add_argument("--duration", type=float, default=8.0)
-    p.add_argument("--controller", choices=("next", "gait"), default="next")
-    p.add_argument("--out", type=Path, default=Path("gait_transitions"))
+    p.add_argument("--duration", type=float, default=8.0,
+                   help="simulated time per pair, s (default 8)")
+    p.add_argument("--controller", choices=("next", "gait"), default="next",
+                   help="next: models/presets/next.yaml for every pair; "
+                        "gait: each gait's own design settings (default "
+                        "next)")
+    p.add_argument("--out", type=Path, default=Path("gait_transitions"),
+                   help="output directory (default gait_transitions)")
     p.add_argument("--reuse", action="store_true",
                    help="keep pairs whose pair.json is already in --out")
     p.add_argument("--rejudge", action="store_true",
