@@ -41,7 +41,7 @@ import numpy as np
 import yaml
 
 from cpg_drake.cpg.gaits import GAITS
-from cpg_drake.resources import ModelsDir
+from cpg_drake.resources import LoadPreset
 
 LOG_PERIOD_S = 0.002
 
@@ -49,8 +49,7 @@ LOG_PERIOD_S = 0.002
 def Text(a, b, speed, switch, duration, controller) -> str:
     data = {}
     if controller == "next":
-        data.update(yaml.safe_load(
-            (ModelsDir() / "presets" / "next.yaml").read_text()))
+        data.update(LoadPreset("next"))
     data.update({"cpg": {"gait": a, "gait_controller": controller == "gait"},
                  "speed_mps": speed, "duration_s": duration,
                  "commands": [{"time_s": switch, "gait": b}],

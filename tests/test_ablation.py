@@ -46,3 +46,12 @@ def test_a_short_ablation_writes_its_table(tmp_path):
 def test_an_unknown_module_set_is_refused(tmp_path):
     with pytest.raises(ValueError, match="modules must be one of"):
         RunAblation(tmp_path, modules="mine")
+
+
+def test_presets_load_and_an_unknown_one_is_named():
+    from cpg_drake.resources import LoadPreset
+    paper = LoadPreset("paper")
+    assert paper["reflexes"]["rpy"]["enabled"] is True
+    assert paper["heading"]["enabled"] is False
+    with pytest.raises(ValueError, match=r"unknown preset 'nope'.*paper"):
+        LoadPreset("nope")

@@ -24,7 +24,7 @@ from cpg_drake.io import ReadNpz, WriteNpzAtomic
 from cpg_drake.robot.kinematics import DEFAULT_LEG_GEOMETRY, LegGeometry
 from cpg_drake.robot.leg_motion import (BodyMotionSeries, LegMotionDesign,
                                         PatternCoefficients, SeriesValues)
-from cpg_drake.resources import ModelsDir
+from cpg_drake.resources import LoadPreset, ModelsDir
 
 @dataclasses.dataclass(frozen=True)
 class GaitMotion:
@@ -91,18 +91,7 @@ _PRONK = dataclasses.replace(_DYNAMIC, leg_momentum=True)
 # for 8 s, the share of the commanded distance with the default controller
 # / with this one: pace 0.34 / 0.90, bound fell at 1.7 s / 1.04, jump 1.11
 # / 0.99, pronk 1.42 / 1.08 (docs/gaits.md).
-_BEYOND_PAPER = {
-    "reflexes": {"rpy": {"enabled": False},
-                 "body_balance": {"enabled": False},
-                 "posture": {"enabled": True},
-                 "foot_placement": {"enabled": True},
-                 "contact_phase": {"enabled": True},
-                 "stumble": {"enabled": True},
-                 "yaw_stroke": {"enabled": True, "gain": 0.5}},
-    "heading": {"heading_gain_per_s": 2.0, "yaw_rate_gain_s": 0.1,
-                "max_slow_fraction": 0.5},
-    "speed_control": {"max_heading_error_deg": 15},
-}
+_BEYOND_PAPER = LoadPreset("next")
 # The pace at the top of its range needs the higher swing (10 s at
 # 1.2 m/s: fell at 7.5 s with 0.08 m, 0.94 of the commanded distance with
 # 0.10 m; at 0.2, 0.5 and 0.7 m/s 0.94, 0.95, 0.96 with 0.10 m).

@@ -63,22 +63,6 @@ def Configurations(modules: str) -> list:
     return configs
 
 
-def _PaperOverrides() -> dict:
-    import yaml
-    from cpg_drake.resources import ModelsDir
-    return yaml.safe_load((ModelsDir() / "presets" / "paper.yaml")
-                          .read_text())
-
-
-def _Merge(base: dict, top: dict) -> dict:
-    merged = dict(base)
-    for key, value in top.items():
-        merged[key] = (_Merge(merged[key], value)
-                       if isinstance(value, dict)
-                       and isinstance(merged.get(key), dict) else value)
-    return merged
-
-
 def AblationSweep(trial: str, enabled: dict, overrides: dict | None = None):
     """The one-run sweep of a trial with the modules switched as given."""
     from cpg_drake.studies.sweep.spec import ParseSweep
@@ -101,8 +85,11 @@ def RunAblation(out_dir, trials=TRIALS, workers=None, overrides=None,
     if modules not in MODULE_SETS:
         raise ValueError(f"modules must be one of {list(MODULE_SETS)}, "
                          f"not {modules!r}")
-    base = _PaperOverrides() if modules == "paper" else {}
-    overrides = _Merge(base, overrides or {})
+    from cpg_drake.simulation.fields import MergeInto
+    from cpg_drake.resources import LoadPreset
+    merged = LoadPreset("paper") if modules == "paper" else {}
+    MergeInto(merged, overrides or {})
+    overrides = merged
     out = Path(out_dir)
     configs = Configurations(modules)
     table = {}
