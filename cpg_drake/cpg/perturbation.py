@@ -225,12 +225,10 @@ def _RecoveryTime(t, y, ref, tol, end, sample_dt):
 def GaitPhaseError(phase, offsets) -> np.ndarray:
     """max_i |wrap(2π (φ_i - f_i) - common)| over time (rad): how far the
     legs' phases (fractions, (4, n)) are from the gait's relations."""
-    from cpg_drake.cpg.phase_coupling import WrapPi
+    from cpg_drake.cpg.phase_coupling import CommonPhase, WrapPi
     rel = 2 * np.pi * (np.asarray(phase) -
                        np.asarray(offsets, dtype=float)[:, None])
-    common = np.arctan2(np.mean(np.sin(rel), axis=0),
-                        np.mean(np.cos(rel), axis=0))
-    return np.max(np.abs(WrapPi(rel - common)), axis=0)
+    return np.max(np.abs(WrapPi(rel - CommonPhase(rel))), axis=0)
 
 
 def ShiftedReference(t, ref, shift_s, period):

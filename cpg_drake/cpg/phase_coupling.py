@@ -27,14 +27,20 @@ def WrapPi(a):
     return (np.asarray(a) + math.pi) % TWO_PI - math.pi
 
 
+def CommonPhase(relative_rad):
+    """The gait's common phase (rad): the circular mean over the legs
+    (axis 0) of their phases relative to the gait, ψ_i - 2π f_i; (4,) or
+    (4, n) in, a scalar or (n,) out."""
+    r = np.asarray(relative_rad, dtype=float)
+    return np.arctan2(np.mean(np.sin(r), axis=0), np.mean(np.cos(r), axis=0))
+
+
 def PhaseCoupling(phases_rad, offsets, gain: float) -> np.ndarray:
     """u_i (rad/s) for leg phases ψ_i (rad) and the gait's offsets f_i
     (fractions of the period)."""
     relative = np.asarray(phases_rad, dtype=float) - TWO_PI * np.asarray(
         offsets, dtype=float)
-    common = math.atan2(float(np.mean(np.sin(relative))),
-                        float(np.mean(np.cos(relative))))
-    return gain * WrapPi(common - relative)
+    return gain * WrapPi(float(CommonPhase(relative)) - relative)
 
 
 class LegPhaseCoupling(LeafSystem):
