@@ -249,7 +249,9 @@ class WalkingSupervisor(LeafSystem):
         dv = (SpeedDifference(self._heading, self._y0, float(pose[1]), yaw,
                               yaw_rate)
               if self._heading.enabled else 0.0)
-        new_boost = max(boost, -self._speed.max_slowdown_mps)
+        # The stored adjustment includes the last tick's heading slow-down:
+        # without the speed loop, keep only its boost part.
+        new_boost = max(boost, 0.0)
         if self._speed.enabled:
             forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
             new_boost, filters = SpeedBoost(self._speed, filters, t,
