@@ -32,6 +32,9 @@ def CommonPhase(relative_rad):
     (axis 0) of their phases relative to the gait, ψ_i - 2π f_i; (4,) or
     (4, n) in, a scalar or (n,) out."""
     r = np.asarray(relative_rad, dtype=float)
+    if r.ndim == 1:     # math.atan2: numpy's differs in the last bit
+        return math.atan2(float(np.mean(np.sin(r))),
+                          float(np.mean(np.cos(r))))
     return np.arctan2(np.mean(np.sin(r), axis=0), np.mean(np.cos(r), axis=0))
 
 
