@@ -128,6 +128,35 @@ def test_foot_placement_steps_toward_the_capture_point_while_swinging():
     np.testing.assert_allclose(d[0, 1], config.max_step_m)
 
 
+def test_foot_placement_lands_feet_where_a_level_body_would_put_them():
+    config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
+                                 attitude_compensation=1.0,
+                                 attitude_deadband_deg=0.0)
+    # Rolled 20 deg right side down and pitched 5 deg over level ground:
+    # the swinging feet, seen from a body level with the ground, are back
+    # under their hips at the design height; the planted ones are left.
+    rpy = np.radians([20.0, 5.0, 0.0])
+    a = _Analysis(rpy=rpy, R_WB=RotationRpy(rpy),
+                  in_swing=np.array([True, False, False, True]),
+                  phase=np.array([0.7, 0.1, 0.1, 0.7]))
+    d, _ = _Run(FootPlacementReflex(config, 200.0), a,
+                k_vector=np.array([1.0, 0.0, 0.0, 0.0]))
+    p0 = a.p_BH - np.array([0.0, 0.0, config.hip_height_m])
+    level = (RotationRpy(rpy) @ (p0 + d).T).T
+    np.testing.assert_allclose(level[[0, 3]], p0[[0, 3]], atol=1e-9)
+    np.testing.assert_allclose(d[[1, 2]], 0.0)
+    # In B, the right hind foot moves out and up (its side is down); the
+    # left front foot moves toward the low side too.
+    assert d[3, 1] < -0.1 and d[3, 2] > 0.05
+    assert d[0, 1] < -0.1
+    # Within the deadband, and with the compensation off, nothing moves.
+    for off in (dataclasses.replace(config, attitude_deadband_deg=25.0),
+                dataclasses.replace(config, attitude_compensation=0.0)):
+        d, _ = _Run(FootPlacementReflex(off, 200.0), a,
+                    k_vector=np.array([1.0, 0.0, 0.0, 0.0]))
+        np.testing.assert_allclose(d, 0.0, atol=1e-12)
+
+
 def test_stumble_lifts_a_blocked_swinging_foot_for_the_rest_of_the_swing():
     config = StumbleConfig(enabled=True, max_rate_mps=100.0)
     # LF swinging, a bar's face pushing it back.
@@ -228,6 +257,46 @@ def test_contact_phase_ends_early_swings_holds_late_ones_and_couples():
     assert u[3] > 0 and np.all(u[:3] < 0)
     # About the common phase: the others give up a third as much each.
     np.testing.assert_allclose(u[:3], -u[3] / 3, rtol=0.05)
+
+
+def test_a_body_pushed_sideways_steps_sooner_with_every_leg_alike():
+    from cpg_drake.control.contact_phase import ContactPhaseFeedback
+    from cpg_drake.control.reflex_config import ContactPhaseConfig
+    config = ContactPhaseConfig(enabled=True, coupling_per_s=0.0,
+                                push_cadence_factor=1.0,
+                                push_speed_start_mps=0.6,
+                                push_speed_full_mps=1.5)
+    feedback = ContactPhaseFeedback(config, 200.0)
+    omega = 4 * math.pi
+    trot = np.array([0.0, 0.5, 0.5, 0.0])
+    # Mid-stance and mid-swing legs, none early or late: only the cadence.
+    phase = np.array([0.3, 0.8, 0.8, 0.3])
+    for v_y, share in ((0.5, 0.0), (-1.05, 0.5), (2.0, 1.0)):
+        a = _Analysis(phase=phase, in_swing=phase >= 0.6,
+                      loaded=phase < 0.6, v_H=np.array([1.0, v_y, 0.0]))
+        u, _, _ = feedback.Feedback(a, trot, omega, np.ones(4), np.zeros(4))
+        np.testing.assert_allclose(u, share * omega, atol=1e-12)
+
+
+def test_planted_feet_yield_sideways_under_a_hard_push_only():
+    config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
+                                 lateral_deadband_mps=0.0,
+                                 stance_yield_m=0.15)
+    # The planted feet LF, RH are 5 cm right of their pattern (the body
+    # slid left over them); the swinging ones step left.
+    p_BF = _Analysis().p_BF.copy()
+    p_BF[[0, 3], 1] -= 0.05
+    k = np.array([1.0, 0.0, 0.0, 0.0])
+    for v_y, yields in ((0.9, True), (0.4, False)):
+        a = _Analysis(v_H=np.array([0.0, v_y, 0.0]), p_BF=p_BF,
+                      in_swing=np.array([False, True, True, False]),
+                      phase=np.array([0.1, 0.7, 0.7, 0.1]))
+        d, _ = _Run(FootPlacementReflex(config, 200.0), a, k_vector=k)
+        step = v_y * math.sqrt(config.com_height_m / 9.81)
+        np.testing.assert_allclose(d[[1, 2], 1], step, rtol=1e-9)
+        follow = p_BF[[0, 3], 1] - a.p_BH[[0, 3], 1]
+        np.testing.assert_allclose(d[[0, 3], 1],
+                                   follow if yields else 0.0, atol=1e-12)
 
 
 def test_the_supervisor_slows_down_and_stops_boosting_off_heading():

@@ -35,6 +35,13 @@ from cpg_drake.cpg.kernel import BlendAt, TargetsLayout, TargetsSize
 from cpg_drake.cpg.phase_coupling import TWO_PI, PhaseCoupling
 
 
+def PushShare(config: ContactPhaseConfig, v_y: float) -> float:
+    """0 below ``push_speed_start_mps`` of sideways speed, 1 from
+    ``push_speed_full_mps``, linear between."""
+    lo, hi = config.push_speed_start_mps, config.push_speed_full_mps
+    return float(np.clip((abs(v_y) - lo) / max(hi - lo, 1e-9), 0.0, 1.0))
+
+
 class ContactPhaseFeedback(LeafSystem):
     """Touchdown-driven phase feedback for the CpgUnits (see the module).
 
@@ -108,6 +115,10 @@ class ContactPhaseFeedback(LeafSystem):
             # The gait's clock, not the leg's, waits or hurries: every leg
             # takes the mean, so the legs' phase relations stay.
             u[:] = np.mean(u)
+        if c.push_cadence_factor > 0.0:
+            # Every leg alike, so the gait's phase relations stay.
+            u += c.push_cadence_factor * omega * PushShare(
+                c, float(analysis.v_H[1]))
         # The gait's phase relations (cpg_drake.cpg.phase_coupling).
         u += PhaseCoupling(TWO_PI * analysis.phase, offsets,
                            c.coupling_per_s)

@@ -22,6 +22,7 @@ import numpy as np
 
 from cpg_drake.control.foot_offsets import FootOffsetModule, RateLimited
 from cpg_drake.control.reflex_config import FootPlacementConfig
+from cpg_drake.control.state_analysis import RotationRpy
 
 GRAVITY = 9.81
 
@@ -71,6 +72,23 @@ class FootPlacementReflex(FootOffsetModule):
         offset_B[2] = 0.0
         return offset_B
 
+    def AttitudeCorrection(self, analysis) -> np.ndarray:
+        """The offsets in B, (4, 3), that put each foot where it would be
+        under a body level with the ground plane: R_GB^T p0 - p0 for the
+        nominal foot p0 (under its hip, ``hip_height_m`` down), with the
+        body's roll and pitch from the plane beyond the deadband."""
+        c = self._config
+        if c.attitude_compensation == 0.0:
+            return np.zeros((4, 3))
+        error = analysis.rpy[:2] - analysis.ground_rp
+        band = math.radians(c.attitude_deadband_deg)
+        roll, pitch = c.attitude_compensation * np.sign(error) * np.maximum(
+            np.abs(error) - band, 0.0)
+        R_GB = RotationRpy(np.array([roll, pitch, 0.0]))
+        p0 = np.column_stack([analysis.p_BH[:, 0], analysis.p_BH[:, 1],
+                              analysis.p_BH[:, 2] - c.hip_height_m])
+        return p0 @ R_GB - p0
+
     def Offsets(self, analysis, previous, dt, context):
         c = self._config
         k = (self._k_port.Eval(context) if self._k_port.HasValue(context)
@@ -79,14 +97,23 @@ class FootPlacementReflex(FootOffsetModule):
         d = previous.copy()
         swinging = analysis.in_swing & (analysis.swing_fraction <
                                         c.freeze_fraction)
-        moved = RateLimited(previous, np.tile(target, (4, 1)),
-                            c.max_rate_mps, dt)
+        moved = RateLimited(previous, target + self.AttitudeCorrection(
+            analysis), c.max_rate_mps, dt)
         decay = np.exp(-dt / c.release_s)
         calm = not np.any(target)
+        # A planted foot under a body pushed hard sideways yields: its
+        # offset follows it, so its servo does not stop the body over it.
+        yielding = 0.0 < c.stance_yield_m < abs(target[1])
+        follow = RateLimited(previous, np.column_stack(
+            [previous[:, 0], analysis.p_BF[:, 1] - analysis.p_BH[:, 1],
+             previous[:, 2]]), c.max_rate_mps, dt)
         for i in range(4):
             if swinging[i]:
                 d[i] = moved[i]
+            elif yielding and not analysis.in_swing[i]:
+                d[i] = follow[i]
             elif calm and not analysis.in_swing[i]:
                 d[i] = previous[i] * decay
-        d[:, 2] = 0.0
+        if c.attitude_compensation == 0.0:
+            d[:, 2] = 0.0
         return d

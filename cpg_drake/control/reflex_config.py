@@ -256,6 +256,21 @@ class FootPlacementConfig:
                                    unit="", gt=0, le=1)
     release_s: float = Field(0.3, "time constant of the decay of a stance "
                              "foot's offset once the error is gone", gt=0)
+    attitude_compensation: float = Field(
+        0.0, "share of the body's roll and pitch from the ground plane that "
+        "a swinging foot is corrected for, so that it lands where a body "
+        "level with the ground would put it (0: targets in B)", unit="",
+        ge=0, le=1)
+    attitude_deadband_deg: float = Field(
+        3.0, "roll and pitch from the ground plane left uncorrected",
+        unit="deg", ge=0)
+    hip_height_m: float = Field(0.64, "the hips' height over the feet of "
+                                "the level body the correction aims at",
+                                gt=0)
+    stance_yield_m: float = Field(
+        0.0, "sideways capture offset beyond which the planted feet "
+        "yield sideways (their offset follows the foot), so that a pushed "
+        "body is not rolled over them (0: never)", ge=0)
 
     def Validate(self, prefix: str = "reflexes.foot_placement") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
@@ -353,6 +368,14 @@ class ContactPhaseConfig:
         None, "apply the touchdown rules to the gait's common phase (every "
         "leg alike) instead of each leg's (null: the gait's design, common "
         "for the flight gaits)")
+    push_cadence_factor: float = Field(
+        0.0, "extra phase rate of every leg, in units of ω, while the body "
+        "moves sideways at push_speed_full_mps or more (a pushed body steps "
+        "sooner; 0: off)", unit="", ge=0)
+    push_speed_start_mps: float = Field(
+        0.6, "sideways speed at which the push cadence starts", ge=0)
+    push_speed_full_mps: float = Field(
+        1.5, "sideways speed of the full push cadence", gt=0)
 
     def Validate(self, prefix: str = "reflexes.contact_phase") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
