@@ -39,7 +39,7 @@ sets:
     fields:
       pushes.0.direction_deg: {choice: [-90.0, 90.0]}
       pushes.0.gait_phase: {uniform: [0.0, 1.0]}
-    samples: {tuning: 8, validation: 24}
+    samples: {tuning: 16, validation: 24}
     axes: [pushes.0.gait_phase, pushes.0.direction_deg]
     bins: 4
   speed:
