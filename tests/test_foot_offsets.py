@@ -259,7 +259,7 @@ def test_contact_phase_ends_early_swings_holds_late_ones_and_couples():
     np.testing.assert_allclose(u[:3], -u[3] / 3, rtol=0.05)
 
 
-def test_a_body_pushed_sideways_steps_sooner_with_every_leg_alike():
+def test_a_body_pushed_sideways_steps_sooner():
     from cpg_drake.control.contact_phase import ContactPhaseFeedback
     from cpg_drake.control.reflex_config import ContactPhaseConfig
     config = ContactPhaseConfig(enabled=True, coupling_per_s=0.0,
@@ -276,6 +276,17 @@ def test_a_body_pushed_sideways_steps_sooner_with_every_leg_alike():
                       loaded=phase < 0.6, v_H=np.array([1.0, v_y, 0.0]))
         u, _, _ = feedback.Feedback(a, trot, omega, np.ones(4), np.zeros(4))
         np.testing.assert_allclose(u, share * omega, atol=1e-12)
+    # Swinging legs only, at least at the cadence: RF lands early (2 ω,
+    # not 3), LH swings at the cadence, the stance legs keep their rate.
+    swing_only = ContactPhaseFeedback(dataclasses.replace(
+        config, push_cadence_legs="swing"), 200.0)
+    phase = np.array([0.3, 0.9, 0.8, 0.3])
+    a = _Analysis(phase=phase, in_swing=phase >= 0.6,
+                  loaded=np.array([True, True, False, True]),
+                  v_H=np.array([1.0, 2.0, 0.0]))
+    u, _, _ = swing_only.Feedback(a, trot, omega, np.ones(4), np.zeros(4))
+    np.testing.assert_allclose(
+        u, [0.0, config.advance_factor * omega, omega, 0.0], atol=1e-12)
 
 
 def test_planted_feet_yield_sideways_under_a_hard_push_only():

@@ -116,9 +116,15 @@ class ContactPhaseFeedback(LeafSystem):
             # takes the mean, so the legs' phase relations stay.
             u[:] = np.mean(u)
         if c.push_cadence_factor > 0.0:
-            # Every leg alike, so the gait's phase relations stay.
-            u += c.push_cadence_factor * omega * PushShare(
+            cadence = c.push_cadence_factor * omega * PushShare(
                 c, float(analysis.v_H[1]))
+            if c.push_cadence_legs == "all":
+                # Every leg alike, so the gait's phase relations stay.
+                u += cadence
+            else:
+                # Swinging feet land sooner; the coupling then restores
+                # the phase relations.
+                u = np.where(swing, np.maximum(u, cadence), u)
         # The gait's phase relations (cpg_drake.cpg.phase_coupling).
         u += PhaseCoupling(TWO_PI * analysis.phase, offsets,
                            c.coupling_per_s)

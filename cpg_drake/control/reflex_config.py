@@ -372,6 +372,11 @@ class ContactPhaseConfig:
         0.0, "extra phase rate of every leg, in units of ω, while the body "
         "moves sideways at push_speed_full_mps or more (a pushed body steps "
         "sooner; 0: off)", unit="", ge=0)
+    push_cadence_legs: str = Field(
+        "all", "the legs whose phase runs faster: all (added to every "
+        "leg's rate: the whole gait) or swing (swinging legs at least at "
+        "this rate: their feet land sooner and no stance stroke speeds up)",
+        choices=("all", "swing"))
     push_speed_start_mps: float = Field(
         0.6, "sideways speed at which the push cadence starts", ge=0)
     push_speed_full_mps: float = Field(
