@@ -18,6 +18,10 @@ input, the same for the four units of a leg) modulates ψ̇_i = Ω_i + u_i:
   offsets give relative to the other legs (their circular mean), so the
   gait's phase relations return after a disturbance (the clock alone would
   keep any shift).
+* push cadence: while the body moves sideways faster than
+  ``push_speed_start_mps``, every leg's phase runs faster, up to
+  ``push_cadence_factor`` ω from ``push_speed_full_mps``, so a pushed body
+  takes its catching steps sooner (the gait's phase relations stay).
 
 Everything it holds (each leg's hold timer and whether it has landed in
 the current stance) is discrete state, changed at the controller rate.

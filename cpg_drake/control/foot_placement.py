@@ -14,6 +14,16 @@ walking), capped at ``max_step_m``. The offset is held through the stance
 that follows, where the foot is planted, and decays there once the error is
 gone. Any leg, at any phase of the gait, steps when it next swings; in a
 trot a diagonal pair steps together.
+
+The targets are where a body level with the ground plane would put the
+feet (``attitude_compensation``): a body rolled 20° by a push carries
+offsets given in B with it, and a foot stepped 0.2 m out in B lands only
+3 cm out in the world, under the body it should catch. So each swinging
+foot also gets R_GB^T p0 - p0 (p0 the foot under its hip, R_GB the body's
+roll and pitch from the ground plane beyond a deadband): out and up on the
+low side, in and down on the high side. Optionally (``stance_yield_m``)
+the planted feet of a body pushed hard sideways yield: their offsets
+follow them, so their servos do not stop the body over them.
 """
 
 import math

@@ -248,8 +248,10 @@ class FootPlacementConfig:
     lateral_deadband_mps: float = Field(0.1, "lateral speed ignored", ge=0)
     forward_deadband_mps: float = Field(0.2, "forward speed error ignored",
                                         ge=0)
-    max_step_m: float = Field(0.25, "largest placement offset", gt=0)
-    max_rate_mps: float = Field(2.5, "fastest change of a swinging foot's "
+    # 0.5 m and 5 m/s with the ground-frame targets and the push cadence:
+    # 13/16 3000 N pushes of the tuning split (0.25 m, 2.5 m/s: 0/8).
+    max_step_m: float = Field(0.5, "largest placement offset", gt=0)
+    max_rate_mps: float = Field(5.0, "fastest change of a swinging foot's "
                                 "offset", gt=0)
     freeze_fraction: float = Field(0.85, "share of the swing after which "
                                    "the target is no longer changed",
@@ -257,7 +259,7 @@ class FootPlacementConfig:
     release_s: float = Field(0.3, "time constant of the decay of a stance "
                              "foot's offset once the error is gone", gt=0)
     attitude_compensation: float = Field(
-        0.0, "share of the body's roll and pitch from the ground plane that "
+        1.0, "share of the body's roll and pitch from the ground plane that "
         "a swinging foot is corrected for, so that it lands where a body "
         "level with the ground would put it (0: targets in B)", unit="",
         ge=0, le=1)
@@ -369,7 +371,7 @@ class ContactPhaseConfig:
         "leg alike) instead of each leg's (null: the gait's design, common "
         "for the flight gaits)")
     push_cadence_factor: float = Field(
-        0.0, "extra phase rate of every leg, in units of ω, while the body "
+        1.0, "extra phase rate of every leg, in units of ω, while the body "
         "moves sideways at push_speed_full_mps or more (a pushed body steps "
         "sooner; 0: off)", unit="", ge=0)
     push_cadence_legs: str = Field(

@@ -2,13 +2,16 @@
 # pronk are designed with (GaitMotion.controller, robot/klibrary.py): the
 # same switches and heading settings as the default controller, kept as a
 # preset so that a flight gait keeps them under the v1 or paper presets'
-# defaults.
+# defaults. The push responses added after those gaits were measured
+# (ground-frame foot targets, 0.5 m / 5 m/s steps, the push cadence) are
+# held at their earlier values here: a bound or a jump pitches by design,
+# and the pushes were not measured with those gaits.
 reflexes:
   rpy: {enabled: false}
   body_balance: {enabled: false}
   posture: {enabled: true}
-  foot_placement: {enabled: true}
-  contact_phase: {enabled: true}
+  foot_placement: {enabled: true, attitude_compensation: 0.0, max_step_m: 0.25, max_rate_mps: 2.5}
+  contact_phase: {enabled: true, push_cadence_factor: 0.0}
   stumble: {enabled: true}
   yaw_stroke: {enabled: true, gain: 0.5}
 heading: {heading_gain_per_s: 2.0, yaw_rate_gain_s: 0.1, max_slow_fraction: 0.5}
