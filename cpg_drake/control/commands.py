@@ -40,7 +40,8 @@ class CommandEvent:
     """A run-time change of speed and/or gait at ``time_s``.
 
     A new gait blends its network, leg offsets, period and coefficients in
-    over ``cpg.transition_s``.
+    over ``cpg.gait_transition_s``, a new speed its coefficients over
+    ``cpg.transition_s``.
     """
 
     time_s: float = Field(0.0, "when it takes effect", ge=0)

@@ -13,7 +13,7 @@ the supervisor's stride adjustment changes:
 
 * a speed command: the coefficients, over ``CpgConfig.transition_s``;
 * a gait command: network, leg offsets, period and coefficients, over
-  ``transition_s``;
+  ``gait_transition_s`` (a stride adjustment in that blend ends with it);
 * a stride adjustment: the coefficients, over ``HeadingConfig.transition_s``
   (passed as ``stride_transition_s``).
 
@@ -98,8 +98,16 @@ class CpgConfig:
     regulation_gain: float = Field(2.0, "c of Eq. 5", unit="", ge=0)
     reflex_gain_floor: float = Field(0.2, "smallest neuron-to-output gain "
                                      "|κ| (rad)", unit="rad", gt=0)
-    transition_s: float = Field(1.0, "blend time of run-time speed and "
-                                "gait commands", ge=0)
+    transition_s: float = Field(1.0, "blend time of run-time speed "
+                                "commands", ge=0)
+    # Measured over the 30 ordered pairs of the six gaits at 0.5 m/s: with
+    # 1 s the robot nearly stops in the blend (0.05-0.3 m/s into the bound
+    # and the jump), whose legs run with phase relations between the two
+    # gaits' for 2-3 cycles; with 0.4 s (about one cycle) the speed stays
+    # above 0.3 m/s (docs/gaits.md).
+    gait_transition_s: float = Field(0.4, "blend time of run-time gait "
+                                     "commands (network, leg offsets, "
+                                     "period and patterns)", ge=0)
     startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
                              "to speed_mps", ge=0)
     interpolate_library: bool = Field(True, "interpolate between k-library "
@@ -196,7 +204,7 @@ class CpgCommander(LeafSystem):
             difference] now in force.
         duty_factor (1): the stance fraction β of the pattern now running:
             the gait's, blended (smoothstep, as the patterns) over
-            ``transition_s`` after a gait command.
+            ``gait_transition_s`` after a gait command.
     """
 
     def __init__(self, config: CpgConfig, params: typing.Sequence[CpgParams],
@@ -298,6 +306,11 @@ class CpgCommander(LeafSystem):
         """The gaits whose libraries and networks are loaded."""
         return list(self._libraries)
 
+    @property
+    def gait_transition_s(self) -> float:
+        """The blend time of a gait command (``CpgConfig``)."""
+        return float(self._config.gait_transition_s)
+
     def Library(self, gait: str) -> KLibrary:
         """The k-library of ``gait``, if the commander loaded it."""
         return self._libraries[GetGait(gait).name]
@@ -316,12 +329,14 @@ class CpgCommander(LeafSystem):
 
     # --- The update. ---
 
-    def Step(self, t: float, command, adjustment, k_vector, seen, targets):
+    def Step(self, t: float, command, adjustment, k_vector, seen, targets,
+             gait_blend_end: float = -np.inf):
         """One event (pure): the new k vector, seen adjustment and targets.
 
         A gait or speed command is applied first, then a changed stride
         adjustment (as the supervisor ticks after the command at the same
-        time).
+        time). ``gait_blend_end``: when the last gait change's blend ends
+        (a stride adjustment before then blends until then).
         """
         c = self._config
         gait = GaitName(k_vector[0])
@@ -344,9 +359,10 @@ class CpgCommander(LeafSystem):
             network = PackNetwork(self._networks[gait], library.period)
             offsets = GetGait(gait).phase_offsets
             a, b = self._Coefficients(gait, stride, difference)
-            targets = [Retarget(P, t, c.transition_s,
+            targets = [Retarget(P, t, c.gait_transition_s,
                                 StackedCoefficients(a[k], b[k]), offsets,
                                 network) for k, P in enumerate(targets)]
+            gait_blend_end = t + c.gait_transition_s
         elif new_speed != command_mps:
             command_mps = new_speed
             stride = self._ClipSpeed(gait, new_speed)
@@ -360,7 +376,12 @@ class CpgCommander(LeafSystem):
             stride = self._ClipSpeed(gait, command_mps + boost)
             difference = new_difference
             a, b = self._Coefficients(gait, stride, difference)
-            targets = [Retarget(P, t, self._stride_transition_s,
+            # During a gait change the patterns keep pace with the leg
+            # offsets and the network (a 0.2 s stride blend would bring in
+            # the new gait's patterns while the legs' phases are still
+            # the old gait's).
+            duration = max(self._stride_transition_s, gait_blend_end - t)
+            targets = [Retarget(P, t, duration,
                                 StackedCoefficients(a[k], b[k]))
                        for k, P in enumerate(targets)]
         k_vector = np.array([GaitIndex(gait), command_mps, stride,
@@ -382,6 +403,12 @@ class CpgCommander(LeafSystem):
             context.get_discrete_state(self._duty).get_value(),
             context.get_time()))
 
+    def _GaitBlendEnd(self, context) -> float:
+        """When the last gait change's blend ends (-inf: no change yet)."""
+        _, _, start, duration = context.get_discrete_state(
+            self._duty).get_value()
+        return float(start + duration) if duration > 0.0 else -np.inf
+
     def _ClipSpeed(self, gait, speed):
         lo, hi = self._libraries[gait].speed_range
         return float(np.clip(speed, lo, hi))
@@ -400,7 +427,7 @@ class CpgCommander(LeafSystem):
             context.get_discrete_state(self._k).get_value(),
             context.get_discrete_state(self._seen).get_value(),
             [context.get_discrete_state(i).get_value()
-             for i in self._targets])
+             for i in self._targets], self._GaitBlendEnd(context))
         old_gait = context.get_discrete_state(self._k).get_value()[0]
         if int(round(k_vector[0])) != int(round(old_gait)):
             t = context.get_time()
@@ -408,7 +435,7 @@ class CpgCommander(LeafSystem):
                 context.get_discrete_state(self._duty).get_value(), t)
             discrete_state.get_mutable_vector(self._duty).SetFromVector(
                 [beta, self._libraries[GaitName(k_vector[0])].duty_factor, t,
-                 self._config.transition_s])
+                 self._config.gait_transition_s])
         discrete_state.get_mutable_vector(self._k).SetFromVector(k_vector)
         discrete_state.get_mutable_vector(self._seen).SetFromVector(seen)
         for index, P in zip(self._targets, targets):

@@ -333,7 +333,7 @@ def CompareTransitions(settings: CompareSettings):
     rows, traces = [], []
     for g0, g1 in (("trot", "walk"), ("walk", "trot")):
         entry = {"from": g0, "to": g1, "command_time_s": t_c,
-                 "blend_s": CpgConfig().transition_s,
+                 "blend_s": CpgConfig().gait_transition_s,
                  "tolerance_cycles": LAG_TOLERANCE_CYCLES, "models": {}}
         trace = {"from": g0, "to": g1, "models": {}}
         for model in MODELS:
