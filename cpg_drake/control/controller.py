@@ -423,7 +423,8 @@ def AddWalkingSupervisor(builder: DiagramBuilder, sensors: SensorGroup,
     ranges = {g: cpg.commander.Library(g).speed_range
               for g in cpg.commander.gaits}
     supervisor = builder.AddNamedSystem("supervisor", WalkingSupervisor(
-        heading, speed, ranges, y0=y0, start_s=start_s))
+        heading, speed, ranges, y0=y0, start_s=start_s,
+        gait_transition_s=cpg.commander.gait_transition_s))
     builder.Connect(sensors.Port("body_pose_rpy"),
                     supervisor.GetInputPort("body_pose_rpy"))
     builder.Connect(sensors.Port("body_velocity"),

@@ -174,6 +174,18 @@ def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
     return boost, np.array([integral, estimate, 1.0, t])
 
 
+def GaitChange(gait_state, gait: float, t: float, blend_s: float):
+    """(holding, new gait state) for one tick: holding is True from the
+    tick that sees a new gait in the command until ``blend_s`` after it.
+    ``gait_state`` is [gait index seen (-1: none yet), time of its
+    change]."""
+    seen, changed_at = (float(v) for v in gait_state)
+    if seen >= 0.0 and int(round(gait)) != int(round(seen)):
+        changed_at = t
+    state = np.array([float(gait), changed_at])
+    return bool(seen >= 0.0 and t < changed_at + blend_s + 1e-9), state
+
+
 class WalkingSupervisor(LeafSystem):
     """Heading and speed loops on the CPG's k vector (see the module).
 
@@ -196,16 +208,22 @@ class WalkingSupervisor(LeafSystem):
             off heading), right-minus-left speed difference] (m/s), what
             the ``CpgCommander`` adds to the commanded speed per side.
 
-    It starts acting at ``start_s`` (after the start-up speed ramp).
+    It starts acting at ``start_s`` (after the start-up speed ramp). From
+    a gait command to the end of its blend (``gait_transition_s``) the
+    speed loop's integral is held at zero: the distance the old gait made
+    or lost says nothing of the new gait's stride, and the blend's own
+    slow-down is not one to make up.
     """
 
     def __init__(self, heading: HeadingConfig, speed: SpeedControlConfig,
-                 speed_ranges: dict, y0: float = 0.0, start_s: float = 0.0):
+                 speed_ranges: dict, y0: float = 0.0, start_s: float = 0.0,
+                 gait_transition_s: float = 0.0):
         """
         Args:
             speed_ranges: gait name -> the (lo, hi) speed range of its
                 k-library: the boost stays inside it.
             y0: The walking line y = y0 (W).
+            gait_transition_s: The CPG's blend time of a gait command.
         """
         super().__init__()
         self._heading = heading
@@ -214,12 +232,16 @@ class WalkingSupervisor(LeafSystem):
                         for g, (lo, hi) in speed_ranges.items()}
         self._y0 = float(y0)
         self._start_s = float(start_s)
+        self._gait_transition_s = float(gait_transition_s)
         self._pose_port = self.DeclareVectorInputPort("body_pose_rpy", 6)
         self._velocity_port = self.DeclareVectorInputPort("body_velocity", 6)
         self._command_port = self.DeclareVectorInputPort("command", 2)
         self._adjustment = self.DeclareDiscreteState(BasicVector([0.0, 0.0]))
         self._filters = self.DeclareDiscreteState(
             BasicVector([0.0, 0.0, 0.0, 0.0]))
+        # [gait index seen (-1: none yet), time of its last change].
+        self._gait_change = self.DeclareDiscreteState(
+            BasicVector([-1.0, 0.0]))
         self._adjustment_port = self.DeclareStateOutputPort(
             "stride_adjustment", self._adjustment)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
@@ -270,12 +292,24 @@ class WalkingSupervisor(LeafSystem):
         return adjustment, filters
 
     def _Update(self, context, state):
+        t = context.get_time()
+        command = self._command_port.Eval(context)
+        filters = context.get_discrete_state(self._filters).get_value()
+        holding, gait_change = GaitChange(
+            context.get_discrete_state(self._gait_change).get_value(),
+            command[0], t, self._gait_transition_s)
+        if holding:
+            filters = np.array(filters)
+            filters[0] = 0.0
         adjustment, filters = self.Adjustment(
-            context.get_time(), self._pose_port.Eval(context),
-            self._velocity_port.Eval(context),
-            self._command_port.Eval(context),
+            t, self._pose_port.Eval(context),
+            self._velocity_port.Eval(context), command,
             context.get_discrete_state(self._adjustment).get_value(),
-            context.get_discrete_state(self._filters).get_value())
+            filters)
+        if holding:
+            filters[0] = 0.0
+        state.get_mutable_discrete_state(self._gait_change).SetFromVector(
+            gait_change)
         state.get_mutable_discrete_state(self._adjustment).SetFromVector(
             adjustment)
         state.get_mutable_discrete_state(self._filters).SetFromVector(
