@@ -15,7 +15,8 @@ from cpg_drake.control.commands import (GAIT_NAMES, CommandEvent,
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              LibraryCoefficients,
                                              MakeCpgParams)
-from cpg_drake.control.supervisor import (HeadingConfig, SpeedControlConfig,
+from cpg_drake.control.supervisor import (GaitChange, HeadingConfig,
+                                          SpeedBoost, SpeedControlConfig,
                                           WalkingSupervisor)
 from cpg_drake.cpg.kernel import BlendEnd, BlendFields, TargetsLayout
 from cpg_drake.cpg.params import TargetEnds
@@ -118,6 +119,54 @@ def test_speed_control_boosts_a_slow_robot_up_to_its_cap():
     assert -0.2 < boost < 0
 
 
+def test_gait_change_holds_from_the_command_to_the_end_of_its_blend():
+    trot, walk = GaitIndex("trot"), GaitIndex("walk")
+    # The first tick only records the gait.
+    holding, state = GaitChange([-1.0, 0.0], trot, 0.1, 0.4)
+    assert not holding and list(state) == [trot, -math.inf]
+    assert not GaitChange(state, trot, 0.2, 0.4)[0]
+    holding, state = GaitChange(state, walk, 2.0, 0.4)
+    assert holding and list(state) == [walk, 2.0]
+    assert GaitChange(state, walk, 2.4, 0.4)[0]
+    assert not GaitChange(state, walk, 2.5, 0.4)[0]
+    # No blend time: the integral is reset at the change only.
+    holding, state = GaitChange([trot, 0.0], walk, 2.0, 0.0)
+    assert holding and not GaitChange(state, walk, 2.1, 0.0)[0]
+
+
+def test_the_speed_integral_is_zero_through_a_gait_blend():
+    """The supervisor alone, walking 0.3 m/s slow; the gait changes at
+    t = 1 s (a tick), blend 0.35 s: the integral is zero at the ticks
+    1.0-1.3 s and after them the PI update of SpeedBoost from zero (the
+    closed form, tick by tick)."""
+    speed = SpeedControlConfig(filter_s=0.0)
+    sup = WalkingSupervisor(HeadingConfig(enabled=False), speed,
+                            {"trot": TROT.speed_range,
+                             "walk": LoadKLibrary("walk").speed_range},
+                            gait_transition_s=0.35)
+    context = sup.CreateDefaultContext()
+    sup.GetInputPort("body_pose_rpy").FixValue(context, np.zeros(6))
+    sup.GetInputPort("body_velocity").FixValue(
+        context, np.array([0.2, 0, 0, 0, 0, 0]))
+    command = sup.GetInputPort("command")
+    command.FixValue(context, np.array([GaitIndex("trot"), 0.5]))
+    simulator = Simulator(sup, context)
+    filters = context.get_discrete_state(1)
+    simulator.AdvanceTo(0.95)
+    # Nine ticks of 0.3 m/s error (the first has no dt).
+    assert filters.GetAtIndex(0) == pytest.approx(0.3 * 0.8)
+    command.FixValue(context, np.array([GaitIndex("walk"), 0.5]))
+    for t in (1.0, 1.1, 1.2, 1.3):
+        simulator.AdvanceTo(t + 0.05)
+        assert filters.GetAtIndex(0) == 0.0, t
+    expected = np.array(filters.get_value())
+    for t in (1.4, 1.5):
+        simulator.AdvanceTo(t + 0.05)
+        _, expected = SpeedBoost(speed, expected, t, 0.2, 0.5)
+    np.testing.assert_allclose(filters.get_value(), expected)
+    assert filters.GetAtIndex(0) == pytest.approx(0.3 * 0.2)
+
+
 # --- CpgCommander ------------------------------------------------------------
 
 def _CommanderDiagram(config, speed, commands=(), adjustment=None,
@@ -199,6 +248,41 @@ def test_a_gait_command_retargets_network_offsets_and_period():
                                    [0.0, 0.5, 0.25, 0.75], atol=1e-12)
         omega = BlendEnd(P, TargetsLayout(P).network)[-1]
         assert omega == pytest.approx(2 * math.pi / walk.period)
+
+
+def test_a_stride_adjustment_in_a_gait_blend_ends_with_it():
+    """Step alone: the trot-to-walk command at 0.5 s blends everything
+    over gait_transition_s; a stride adjustment at 0.6 s retargets the
+    coefficients to arrive at 0.5 + 0.4 s too, one after the blend over
+    the stride's own 0.2 s."""
+    config = CpgConfig(gait_transition_s=0.4)
+    commander = CpgCommander(config, MakeCpgParams(config, 0.5), 0.5,
+                             gaits=["walk"], update_period_s=0.1)
+    context = commander.CreateDefaultContext()
+    k = context.get_discrete_state(0).get_value()
+    seen = context.get_discrete_state(1).get_value()
+    targets = [context.get_discrete_state(i).get_value()
+               for i in range(2, 6)]
+    walk = [GaitIndex("walk"), 0.5]
+    k, seen, targets = commander.Step(0.5, walk, [0.0, 0.0], k, seen,
+                                      targets)
+    for P in targets:
+        layout = TargetsLayout(P)
+        for block in (layout.coefficients, layout.offsets, layout.network):
+            t0, d, _, _, _ = BlendFields(P, block)
+            assert (t0, d) == (0.5, 0.4)
+    k, seen, targets = commander.Step(0.6, walk, [0.05, 0.0], k, seen,
+                                      targets, gait_blend_end=0.9)
+    assert k[2] == pytest.approx(0.55)
+    for P in targets[1:]:   # (the hip roll's pattern: the same at 0.55)
+        t0, d, _, _, _ = BlendFields(P, TargetsLayout(P).coefficients)
+        assert t0 == 0.6 and d == pytest.approx(0.3)
+        assert BlendFields(P, TargetsLayout(P).offsets)[:2] == (0.5, 0.4)
+    _, _, targets = commander.Step(1.0, walk, [0.1, 0.0], k, seen, targets,
+                                   gait_blend_end=0.9)
+    for P in targets[1:]:
+        assert BlendFields(P, TargetsLayout(P).coefficients)[:2] == \
+            (1.0, commander._stride_transition_s)
 
 
 def test_a_stride_adjustment_steers_the_sides():

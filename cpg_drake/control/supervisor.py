@@ -180,10 +180,12 @@ def GaitChange(gait_state, gait: float, t: float, blend_s: float):
     ``gait_state`` is [gait index seen (-1: none yet), time of its
     change]."""
     seen, changed_at = (float(v) for v in gait_state)
-    if seen >= 0.0 and int(round(gait)) != int(round(seen)):
+    if seen < 0.0:
+        changed_at = -math.inf
+    elif int(round(gait)) != int(round(seen)):
         changed_at = t
     state = np.array([float(gait), changed_at])
-    return bool(seen >= 0.0 and t < changed_at + blend_s + 1e-9), state
+    return bool(t < changed_at + blend_s + 1e-9), state
 
 
 class WalkingSupervisor(LeafSystem):
