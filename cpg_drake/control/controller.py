@@ -94,11 +94,18 @@ class CpgController:
             unit.GetMyContextFromRoot(root_context)) for unit in self.units])
 
 
+# After a gait command, when the CpgUnits take in its signs (s).
+SIGN_CHANGE_DELAY_S = 1e-3
+
+
 def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                 params: typing.Sequence[CpgParams],
-                robot_config: typing.Optional[RobotConfig] = None):
+                robot_config: typing.Optional[RobotConfig] = None,
+                sign_change_times: typing.Sequence[float] = ()):
     """Adds one CpgUnit per joint type and wires their outputs into the
     plant's desired-state input port (``plant`` None: the CPG alone).
+    ``sign_change_times``: when the units take in new neuron-gain signs
+    (``CpgUnit``).
 
     With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
     commands go through a PidController to the actuation input instead.
@@ -112,7 +119,8 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
     if len(params) != len(JOINT_TYPES):
         raise ValueError(f"AddCpgUnits needs one CpgParams per joint type "
                          f"{JOINT_TYPES}, got {len(params)}")
-    units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(p, joint))
+    units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(
+        p, joint, sign_change_times=sign_change_times))
              for joint, p in zip(JOINT_TYPES, params)]
     # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps
     # the Python calls per step down. `per_unit` reorders the stacked ports
@@ -230,8 +238,13 @@ def AddCpgController(builder: DiagramBuilder, plant,
         hopf, joint_command = AddHopfCpg(builder, plant, indices, params,
                                          hopf_params, robot_config)
     else:
-        units, joint_command = AddCpgUnits(builder, plant, indices, params,
-                                           robot_config)
+        # The commander's event at a gait command comes after the units'
+        # own events at that time: the units take in its signs one step
+        # (of the default 1 ms plant) later.
+        units, joint_command = AddCpgUnits(
+            builder, plant, indices, params, robot_config,
+            sign_change_times=[c.time_s + SIGN_CHANGE_DELAY_S
+                               for c in commands if c.gait])
     source = builder.AddNamedSystem(
         "commands", CommandSource(config.gait, speed_mps, commands))
     commander = builder.AddNamedSystem("cpg_commander", CpgCommander(

@@ -33,8 +33,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from cpg_drake.control.commands import GAIT_NAMES, GaitIndex, GaitName
 from cpg_drake.cpg.gaits import GAITS, GetGait
 from cpg_drake.cpg.hopf import HopfParams, ReflexRate
-from cpg_drake.cpg.params import (CpgParams, MakeTargets, PackNetwork,
-                                  Retarget, StackedCoefficients)
+from cpg_drake.cpg.params import (CpgParams, MakeTargets, NeuronSigns,
+                                  PackNetwork, Retarget, StackedCoefficients,
+                                  WithSigns)
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 from cpg_drake.robot.klibrary import GAIT_MOTIONS, KLibrary, LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES
@@ -363,6 +364,14 @@ class CpgCommander(LeafSystem):
                                 StackedCoefficients(a[k], b[k]), offsets,
                                 network) for k, P in enumerate(targets)]
             gait_blend_end = t + c.gait_transition_s
+            # The neuron gains' signs a run of the new gait starts with (a
+            # near-zero a_1 of the other sign makes another motion: the
+            # bound with the trot's runs 0.68 m/s against 0.55 at 0.5
+            # m/s); the units take them in at their next event, θ kept
+            # continuous (``CpgUnit``).
+            a_start, _ = self._Coefficients(gait, command_mps, 0.0)
+            targets = [WithSigns(P, NeuronSigns(a_start[k][:, 1]))
+                       for k, P in enumerate(targets)]
         elif new_speed != command_mps:
             command_mps = new_speed
             stride = self._ClipSpeed(gait, new_speed)

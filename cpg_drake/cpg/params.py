@@ -201,6 +201,13 @@ def Retarget(targets: np.ndarray, t: float, duration: float,
     return kernel.PackTargets(*header, *blocks)
 
 
+def WithSigns(targets: np.ndarray, signs) -> np.ndarray:
+    """``targets`` with the neuron gains' signs s_i replaced."""
+    out = np.array(targets, dtype=float)
+    out[3:kernel.HEADER_SIZE] = np.asarray(signs, dtype=float)
+    return out
+
+
 def TargetEnds(targets: np.ndarray):
     """(a, b, phase_offsets, network block) that ``targets`` blends to."""
     layout = kernel.TargetsLayout(targets)

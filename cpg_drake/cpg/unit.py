@@ -22,9 +22,12 @@ the unit is built. That *is* Eq. 4, θ_i = a_1 x_i + F_i, whenever |a_1i| is
 above ``reflex_gain_floor`` and keeps its sign. The paper notes the method
 cannot make a constant pattern (a_1 = 0 leaves the neuron no effect on θ);
 the floor keeps a constant joint at a_0 and answering to reflexes. The sign
-is fixed so that κ stays continuous when a run-time change takes a_1
-through zero (a κ that flipped with a_1 would make θ jump by
-2 floor (x_i - c_1i)).
+is fixed so that κ stays continuous when a speed change takes a_1 through
+zero (a κ that flipped with a_1 would make θ jump by 2 floor (x_i - c_1i)).
+A gait command brings the new gait's signs in the targets' header (a
+gait's near-zero a_1 of the other sign runs another motion); the unit
+takes them in at its next event, flipping the neuron's deviation from
+c_1i with them, so that θ is continuous and a reflex offset is kept.
 
 Reflex scaling: the ``reflex`` input r_i (rad/s of joint angle) enters neuron
 i as ẋ_i += r_i / κ_i (i.e. R_i = r_i / (τ_i κ_i) in Eq. 3), so at onset the
@@ -47,15 +50,21 @@ The arithmetic is ``cpg_drake.cpg.kernel.EvaluateCpgUnit`` (compiled).
 
 from __future__ import annotations
 
+import typing
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from cpg_drake.cpg.kernel import EvaluateCpgUnit, TargetsSize, WarmUp
+from cpg_drake.cpg.kernel import (HEADER_SIZE, EvaluateCpgUnit,
+                                  TargetsSize, WarmUp)
 from cpg_drake.cpg.gaits import NUM_LEGS
 from cpg_drake.cpg.network import NUM_NEURONS
 from cpg_drake.cpg.params import CpgParams, MakeTargets
 
 _NO_REFLEX = np.zeros(NUM_LEGS)
+
+# Far beyond any run: a periodic event with this period fires once.
+_ONCE = 1e9
 
 
 def InitialCpgState(params: CpgParams, t: float = 0.0) -> np.ndarray:
@@ -106,7 +115,14 @@ class CpgUnit(LeafSystem):
     Its default state is on the target cycle at t = 0.
     """
 
-    def __init__(self, params: CpgParams, name: str = "cpg_unit"):
+    def __init__(self, params: CpgParams, name: str = "cpg_unit",
+                 sign_change_times: typing.Sequence[float] = ()):
+        """
+        Args:
+            sign_change_times: When the targets' neuron-gain signs may
+                change (after a gait command): the unit takes them in then
+                (``_ApplySigns``); at no other time.
+        """
         super().__init__()
         self.set_name(name)
         WarmUp()
@@ -116,6 +132,13 @@ class CpgUnit(LeafSystem):
         self._default_targets.setflags(write=False)
         x0 = InitialCpgState(params, 0.0)
         self.DeclareContinuousState(BasicVector(x0))
+        # The signs s_i of κ_i in force (the targets' own until a change).
+        self._signs = self.DeclareDiscreteState(BasicVector(params.signs))
+        self._sign_changes = bool(len(sign_change_times))
+        for t in sorted(set(sign_change_times)):
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                period_sec=_ONCE, offset_sec=float(t),
+                update=self._ApplySigns)
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
         self._targets_port = self.DeclareVectorInputPort(
             "targets", TargetsSize(params.num_harmonics))
@@ -198,6 +221,12 @@ class CpgUnit(LeafSystem):
         targets = (self._targets_port.Eval(context)
                    if self._targets_port.HasValue(context)
                    else self._default_targets)
+        if self._sign_changes:
+            signs = context.get_discrete_state(self._signs).get_value()
+            if np.any(targets[3:HEADER_SIZE] != signs):
+                # Between a gait command and the event that applies it.
+                targets = np.array(targets)
+                targets[3:HEADER_SIZE] = signs
         phase = (self._phase_feedback_port.Eval(context)
                  if self._phase_feedback_port.HasValue(context)
                  else _NO_REFLEX)
@@ -208,6 +237,23 @@ class CpgUnit(LeafSystem):
                 f"CpgUnit '{self.get_name()}': non-finite reflex or phase "
                 f"input {np.asarray(reflex).tolist()}, "
                 f"{np.asarray(phase).tolist()} at t = {t:.4f} s")
+
+    def _ApplySigns(self, context, state):
+        """Takes in the targets' signs: where s_i flips, the neuron's
+        deviation flips too, x_i <- 2 cos ψ_i - x_i, so that θ_i and the
+        reflex offset it holds stay as they were (κ_i (x_i - c_1i) is
+        unchanged)."""
+        if not self._targets_port.HasValue(context):
+            return
+        new = np.array(self._targets_port.Eval(context)[3:HEADER_SIZE])
+        old = context.get_discrete_state(self._signs).get_value()
+        z = context.get_continuous_state_vector().CopyToVector()
+        flip = new != old
+        c1 = np.cos(z[NUM_NEURONS:])
+        z[:NUM_LEGS] = np.where(flip, 2.0 * c1 - z[:NUM_LEGS],
+                                z[:NUM_LEGS])
+        state.get_mutable_continuous_state().SetFromVector(z)
+        state.get_mutable_discrete_state(self._signs).SetFromVector(new)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         self._Evaluate(context, derivatives.get_mutable_vector()
