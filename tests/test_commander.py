@@ -285,6 +285,22 @@ def test_a_stride_adjustment_in_a_gait_blend_ends_with_it():
             (1.0, commander._stride_transition_s)
 
 
+def test_a_gait_command_sets_the_new_gaits_signs():
+    """The signs of a bound started at the commanded speed (its near-zero
+    knee and ankle a_1 have the other sign than the trot's)."""
+    config = CpgConfig()
+    diagram, commander = _CommanderDiagram(
+        config, 0.5, [CommandEvent(time_s=0.5, gait="bound")])
+    before, _ = _Targets(diagram, commander, 0.45)
+    after, _ = _Targets(diagram, commander, 0.55)
+    bound = MakeCpgParams(dataclasses.replace(config, gait="bound"), 0.5)
+    trot = MakeCpgParams(config, 0.5)
+    for k in range(4):
+        np.testing.assert_array_equal(before[k][3:7], trot[k].signs)
+        np.testing.assert_array_equal(after[k][3:7], bound[k].signs)
+    assert any(np.any(trot[k].signs != bound[k].signs) for k in range(4))
+
+
 def test_a_stride_adjustment_steers_the_sides():
     config = CpgConfig()
     diagram, commander = _CommanderDiagram(config, 0.6, adjustment=[0.1, 0.2])

@@ -10,7 +10,7 @@ from cpg_drake.cpg.gaits import GetGait
 from cpg_drake.cpg.kernel import EvaluateCpgUnit, TargetsSize
 from cpg_drake.cpg.network import AppendixBPreset
 from cpg_drake.cpg.params import (CpgParams, MakeTargets, PackNetwork,
-                                  Retarget, StackedCoefficients)
+                                  Retarget, StackedCoefficients, WithSigns)
 from cpg_drake.cpg.unit import CpgUnit
 
 from cpg_oracle import EvaluateReference
@@ -169,6 +169,45 @@ def test_non_finite_reflex_is_rejected():
     unit.get_reflex_input_port().FixValue(context, [0.0, np.nan, 0.0, 0.0])
     with pytest.raises(RuntimeError, match="hip_pitch.*non-finite reflex"):
         unit.CalcTimeDerivatives(context, unit.AllocateTimeDerivatives())
+
+
+def test_new_signs_are_taken_in_at_their_event_with_theta_continuous():
+    """Targets whose signs differ from the unit's (legs LF, RF flipped):
+    the unit runs its own until its event at 0.3 s, then flips those
+    legs' neuron deviations, x <- 2 cos ψ - x, with θ unchanged (a reflex
+    holds the neurons off their cycle, so the deviation is not small)."""
+    params = _KneeParams()
+    flipped = -params.signs * np.array([1, 1, -1, -1])
+    unit = CpgUnit(params, sign_change_times=[0.3])
+    context = unit.CreateDefaultContext()
+    unit.get_targets_input_port().FixValue(
+        context, WithSigns(MakeTargets(params), flipped))
+    unit.get_reflex_input_port().FixValue(context, [0.4, -0.3, 0.2, 0.1])
+    # Before the event: exactly the unit with its own targets.
+    same = CpgUnit(params)
+    same_context = same.CreateDefaultContext()
+    same.get_reflex_input_port().FixValue(same_context,
+                                          [0.4, -0.3, 0.2, 0.1])
+    simulator = Simulator(unit, context)
+    simulator.AdvanceTo(0.3)
+    same_context.SetTime(0.3)
+    same_context.SetContinuousState(
+        context.get_continuous_state_vector().CopyToVector())
+    np.testing.assert_array_equal(
+        unit.get_desired_state_output_port().Eval(context),
+        same.get_desired_state_output_port().Eval(same_context))
+    z = context.get_continuous_state_vector().CopyToVector()
+    theta = unit.get_position_output_port().Eval(context)
+    assert np.min(np.abs(z[:2] - np.cos(z[8:10]))) > 0.01
+    simulator.AdvanceTo(0.3 + 1e-7)
+    after = context.get_continuous_state_vector().CopyToVector()
+    expected = z.copy()
+    expected[:2] = 2.0 * np.cos(z[8:10]) - z[:2]
+    np.testing.assert_allclose(after, expected, atol=1e-5)
+    np.testing.assert_allclose(
+        unit.get_position_output_port().Eval(context), theta, atol=1e-5)
+    np.testing.assert_array_equal(context.get_discrete_state(0).get_value(),
+                                  flipped)
 
 
 def test_run_time_coefficient_change_is_continuous():
