@@ -7,8 +7,9 @@ at a common speed (issue 14), and a 6x6 figure of the outcomes.
         [--reuse [--rejudge]] [--quick]
 
 Each pair (A, B) is the default scenario in gait A at ``--speed`` with one
-command, ``{time_s: SWITCH, gait: B}`` (the CPG blends the networks and
-patterns over ``cpg.transition_s``). ``--controller next`` (default) runs
+command, ``{time_s: SWITCH, gait: B}`` (the CPG blends the networks,
+leg offsets and patterns over ``cpg.gait_transition_s`` and takes in the
+new gait's neuron-gain signs). ``--controller next`` (default) runs
 every pair with models/presets/next.yaml's controller, the one the pace,
 bound, jump and pronk are designed with (``GaitMotion.controller``), so
 that both gaits of a pair run with the controller they work with (the walk
@@ -17,7 +18,7 @@ defaults. Runs are one after the other (one simulation at a time).
 
 Judged per pair, after the switch: no fall; the joint commands continuous
 (the largest step |Δq - q̇ Δt| between 2 ms log samples from the switch
-to 0.5 s after the blend under twice the largest one of the steady gaits,
+to 1.5 s after it under twice the largest one of the steady gaits,
 in the second before the switch and the run's last second: the check
 tests/test_walking.py makes for the trot-to-walk change, with the
 reflexes on); and the
@@ -141,7 +142,7 @@ def Plot(rows, gaits, path: Path, title: str) -> None:
     for r in rows:
         i, j = gaits.index(r["from"]), gaits.index(r["to"])
         if r["success"]:
-            c, label = (0.55, 0.85, 0.55), f"{r['transition_time_s']:.1f}"
+            c, label = (0.55, 0.85, 0.55), f"{r['transition_time_s']:.2f}"
         elif r["fell"]:
             c = (0.95, 0.5, 0.5)
             label = (f"fell\n+{r['fell_after_switch_s']:.1f}"
@@ -149,7 +150,7 @@ def Plot(rows, gaits, path: Path, title: str) -> None:
         else:
             c = (1.0, 0.8, 0.45)
             tt = r.get("transition_time_s")
-            label = ("no rec." if tt is None else f"{tt:.1f}") + \
+            label = ("no rec." if tt is None else f"{tt:.2f}") + \
                 ("" if r.get("continuous", True) else "\njump")
         color[i, j] = c
         ax.text(j, i, label, ha="center", va="center", fontsize=8)
@@ -158,7 +159,9 @@ def Plot(rows, gaits, path: Path, title: str) -> None:
     ax.imshow(color)
     ax.set_xticks(range(n), gaits)
     ax.set_yticks(range(n), gaits)
-    ax.set_xlabel("to")
+    ax.set_xlabel("to\n(green: speed back within 25% in 2 s, the number its "
+                  "time in s; orange: later,\nnot recovered or a command "
+                  "jump; red: fell, time after the switch)", fontsize=8)
     ax.set_ylabel("from")
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
