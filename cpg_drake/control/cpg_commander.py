@@ -102,10 +102,10 @@ class CpgConfig:
     transition_s: float = Field(1.0, "blend time of run-time speed "
                                 "commands", ge=0)
     # Measured over the 30 ordered pairs of the six gaits at 0.5 m/s: with
-    # 1 s the robot nearly stops in the blend (0.05-0.3 m/s into the bound
-    # and the jump), whose legs run with phase relations between the two
-    # gaits' for 2-3 cycles; with 0.4 s (about one cycle) the speed stays
-    # above 0.3 m/s (docs/gaits.md).
+    # 1 s the legs run 2-3 cycles with phase relations between the two
+    # gaits' and the robot nearly stops (slowest 1 s mean 0.04-0.22 m/s
+    # into the bound and the jump); with 0.4 s (about one cycle)
+    # 0.23-0.47 m/s, walk to bound excepted (docs/gaits.md).
     gait_transition_s: float = Field(0.4, "blend time of run-time gait "
                                      "commands (network, leg offsets, "
                                      "period and patterns)", ge=0)
