@@ -15,8 +15,8 @@ adjustment for the ``CpgCommander``:
 The commander chooses the coefficients from the k-library (the paper's k
 vector, per leg) and the CpgUnits blend to them, so the joint commands stay
 continuous. The supervisor's state (the adjustment it last asked for, the
-speed filter and the integrator) is discrete state, changed only by its
-update.
+speed filter and the integrator, the last gait commanded and when it
+changed) is discrete state, changed only by its update.
 """
 
 import dataclasses
