@@ -15,7 +15,4 @@ reflexes:
   stumble: {enabled: true}
   yaw_stroke: {enabled: true, gain: 0.5}
 heading: {heading_gain_per_s: 2.0, yaw_rate_gain_s: 0.1, max_slow_fraction: 0.5}
-# The speed loop also takes speed off (the flight gaits ran 12-20% fast at
-# their slowest speed; with it, 20 s at 0.3 m/s: jump 1.00, bound 1.04,
-# pronk 1.00 of the commanded distance).
-speed_control: {max_heading_error_deg: 15, max_slowdown_mps: 0.3}
+speed_control: {max_heading_error_deg: 15}
