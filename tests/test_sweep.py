@@ -231,6 +231,31 @@ def test_paths_resolve_against_the_scenario(tmp_path):
         unknown.Runs()
 
 
+def test_a_gait_set_by_overrides_or_a_point_brings_its_controller():
+    from cpg_drake.simulation.scenarios import DumpScenario, LoadScenario
+    # As `cpg-drake run --scenario push_2000N --scenario-text "{cpg: {gait:
+    # bound}}"`: the bound's own controller (models/presets/next.yaml) is
+    # the defaults, not the trot's settings of the named scenario.
+    bound = DumpScenario(LoadScenario(None, "push_2000N",
+                                      "{cpg: {gait: bound}}"))
+    trot = DumpScenario(LoadScenario(None, "push_2000N"))
+    assert bound != trot.replace("gait: trot", "gait: bound")
+    by_overrides = ParseSweep({"base_scenario": "push_2000N",
+                               "overrides": {"cpg": {"gait": "bound"}},
+                               "fields": {"terrain.seed": [1]}}).Runs()
+    by_point = ParseSweep({"base_scenario": "push_2000N",
+                           "fields": {"cpg.gait": ["trot", "bound"]}}).Runs()
+    for text in (by_overrides[0].scenario_yaml, by_point[1].scenario_yaml):
+        data = yaml.safe_load(text)
+        assert data["cpg"]["gait"] == "bound"
+        assert data["reflexes"]["contact_phase"]["push_cadence_factor"] == 0
+        assert data["reflexes"]["foot_placement"]["max_step_m"] == 0.25
+    assert by_point[1].scenario_yaml == bound
+    assert by_point[0].scenario_yaml == trot
+    data = yaml.safe_load(trot)
+    assert data["reflexes"]["contact_phase"]["push_cadence_factor"] == 1.0
+
+
 def test_a_bad_value_fails_fast_before_any_run(tmp_path):
     _CALLS.clear()
     sweep = _Sweep({"speed_mps": [0.5, 5.0]})

@@ -196,21 +196,43 @@ class Sweep:
         return [{f.path: f.Draw(rng) for f in self.fields}
                 for _ in range(self.samples)]
 
-    def BaseScenarioData(self) -> dict:
-        """The base scenario plus ``overrides``, validated, as a plain
-        dict (every field, as ``DumpScenario`` writes it)."""
+    def BaseScenarioData(self, point: typing.Optional[dict] = None) -> dict:
+        """The base scenario plus ``overrides`` (and the fields of a
+        ``point`` that name no list entry), validated, as a plain dict
+        (every field, as ``DumpScenario`` writes it).
+
+        The overrides are loaded onto the named base scenario as its text,
+        as ``cpg-drake run --scenario NAME --scenario-text`` does, so a gait
+        they (or the point) set brings its own controller as the defaults
+        (``LoadScenario``); a dumped base would pin the first gait's."""
         from cpg_drake.simulation.scenarios import DumpScenario, LoadScenario
         try:
             base = LoadScenario(self.base_scenario_file, self.base_scenario)
         except ValueError as e:
             raise ValueError(f"sweep {self.name!r}: base scenario: "
                              f"{e}") from None
-        data = yaml.load(DumpScenario(base), Loader=_Loader)
-        if self.overrides:
-            MergeInto(data, self.overrides)
-            data = yaml.load(_Canonical(data, f"sweep {self.name!r}: "
-                                              f"overrides"), Loader=_Loader)
-        return data
+        overrides = copy.deepcopy(self.overrides or {})
+        for path, value in (point or {}).items():
+            keys = path.split(".")
+            if "[" in path or any(k.isdigit() for k in keys):
+                continue            # a list entry: set on the dump after
+            nested = value
+            for key in reversed(keys):
+                nested = {key: nested}
+            MergeInto(overrides, nested)
+        if overrides:
+            text = yaml.dump(overrides, Dumper=_Dumper, sort_keys=False)
+            try:
+                base = LoadScenario(self.base_scenario_file,
+                                    self.base_scenario, text,
+                                    text_source="overrides")
+            except ValueError as e:
+                message = str(e)
+                if message.startswith("overrides: "):
+                    message = message[len("overrides: "):]
+                raise ValueError(f"sweep {self.name!r}: overrides: "
+                                 f"{message}") from None
+        return yaml.load(DumpScenario(base), Loader=_Loader)
 
     def ScenarioYaml(self, point: dict, base_data: dict = None) -> str:
         """The canonical, validated scenario YAML of one point.
@@ -221,6 +243,11 @@ class Sweep:
         data = copy.deepcopy(base_data if base_data is not None else
                              self.BaseScenarioData())
         what = f"sweep {self.name!r}, point {FormatPoint(point)}"
+        gait = point.get("cpg.gait")
+        if gait is not None and gait != data["cpg"]["gait"]:
+            # The point's gait, with its own controller as the defaults
+            # (and the point's own values, which that gait's ranges check).
+            data = self.BaseScenarioData(point)
         for path, value in point.items():
             try:
                 SetField(data, path, value, schema=Scenario)
