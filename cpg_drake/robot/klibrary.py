@@ -95,7 +95,13 @@ _BEYOND_PAPER = LoadPreset("next")
 # The pace at the top of its range needs the higher swing (10 s at
 # 1.2 m/s: fell at 7.5 s with 0.08 m, 0.94 of the commanded distance with
 # 0.10 m; at 0.2, 0.5 and 0.7 m/s 0.94, 0.95, 0.96 with 0.10 m).
-_PACE = {**_BEYOND_PAPER, "cpg": {"step_height_m": 0.10}}
+# The pace does not pitch by design, so it keeps the default controller's
+# push responses, which next.yaml holds back for the flight gaits (2000 N
+# side pushes at 0.7 m/s, tuning split: 6/6 with them, 1/6 without).
+_PACE = {**_BEYOND_PAPER, "cpg": {"step_height_m": 0.10},
+         "reflexes": {**_BEYOND_PAPER["reflexes"],
+                      "foot_placement": {"enabled": True},
+                      "contact_phase": {"enabled": True}}}
 
 # A short trot period keeps the open-loop trot from toppling about its
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
