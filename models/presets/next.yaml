@@ -5,7 +5,8 @@
 # defaults. The push responses added after those gaits were measured
 # (ground-frame foot targets, 0.5 m / 5 m/s steps, the push cadence) are
 # held at their earlier values here: a bound or a jump pitches by design,
-# and the pushes were not measured with those gaits.
+# and the pushes were not measured with those gaits. (The pace's controller,
+# robot/klibrary.py, puts them back: the pace does not pitch by design.)
 reflexes:
   rpy: {enabled: false}
   body_balance: {enabled: false}
