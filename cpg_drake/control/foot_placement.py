@@ -114,9 +114,10 @@ class FootPlacementReflex(FootOffsetModule):
         # A planted foot under a body pushed hard sideways yields: its
         # offset follows it, so its servo does not stop the body over it.
         yielding = 0.0 < c.stance_yield_m < abs(target[1])
-        follow = RateLimited(previous, np.column_stack(
-            [previous[:, 0], analysis.p_BF[:, 1] - analysis.p_BH[:, 1],
-             previous[:, 2]]), c.max_rate_mps, dt)
+        if yielding:
+            follow = RateLimited(previous, np.column_stack(
+                [previous[:, 0], analysis.p_BF[:, 1] - analysis.p_BH[:, 1],
+                 previous[:, 2]]), c.max_rate_mps, dt)
         for i in range(4):
             if swinging[i]:
                 d[i] = moved[i]
@@ -124,6 +125,5 @@ class FootPlacementReflex(FootOffsetModule):
                 d[i] = follow[i]
             elif calm and not analysis.in_swing[i]:
                 d[i] = previous[i] * decay
-        if c.attitude_compensation == 0.0:
-            d[:, 2] = 0.0
+        # z moves only with the attitude correction (Target's z is zero).
         return d

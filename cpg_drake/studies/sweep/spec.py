@@ -213,12 +213,12 @@ class Sweep:
                              f"{e}") from None
         overrides = copy.deepcopy(self.overrides or {})
         for path, value in (point or {}).items():
-            keys = path.split(".")
-            if "[" in path or any(k.isdigit() for k in keys):
+            tokens = ParseFieldPath(path)
+            if any(isinstance(token, int) for token in tokens):
                 continue            # a list entry: set on the dump after
             nested = value
-            for key in reversed(keys):
-                nested = {key: nested}
+            for token in reversed(tokens):
+                nested = {token: nested}
             MergeInto(overrides, nested)
         if overrides:
             text = yaml.dump(overrides, Dumper=_Dumper, sort_keys=False)
