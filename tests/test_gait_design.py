@@ -120,3 +120,20 @@ def test_gait_metrics_flight_peak_force_and_cot():
     assert m["cot_mechanical"] == pytest.approx(
         100.0 * (t[-1] - t[100]) / (150 * GRAVITY * d))
     assert m["cot_positive_work"] == pytest.approx(3 * m["cot_mechanical"])
+    assert m["foot_overload_fraction"] == 0.0
+    assert m["foot_overload_impulse_Ns"] == 0.0
+
+
+def test_gait_metrics_overload_above_the_slider_capacity():
+    s = LoadScenario()
+    capacity = s.robot.slider_capacity_N
+    assert capacity == pytest.approx(100.0 + 40000.0 * 0.05)
+    t = np.arange(0, 2.0, 0.01)
+    forces = np.zeros((12, t.size))
+    forces[2] = 500.0                      # LF always loaded
+    forces[2, [150, 160]] = capacity + 1000.0   # two samples on its stop
+    logs = {"t": t, "foot_forces": forces,
+            "body_pose_rpy": np.zeros((6, t.size))}
+    m = GaitMetrics(s, logs, start=100)
+    assert m["foot_overload_fraction"] == pytest.approx(2 / 100)
+    assert m["foot_overload_impulse_Ns"] == pytest.approx(2 * 1000.0 * 0.01)

@@ -165,6 +165,14 @@ class RobotConfig:
         compression, since positive slider q compresses the spring."""
         return -self.slider_preload / self.slider_stiffness
 
+    @property
+    def slider_capacity_N(self) -> float:
+        """The static foot force that compresses a slider through its whole
+        travel: above it the foot meets the world through the slider's
+        stop."""
+        return (self.slider_preload +
+                self.slider_stiffness * DEFAULT_LEG_GEOMETRY.slider_travel)
+
     def Validate(self, prefix: str = "robot") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
         for joint_type in JOINT_TYPES:

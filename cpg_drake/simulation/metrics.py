@@ -159,8 +159,9 @@ def GaitMetrics(scenario, logs, start: int = 0) -> dict:
     """Contact and energy metrics over the samples from ``start`` on (the
     run after the start-up ramp and one more second, or the whole run if
     it is shorter): the flight fraction (no foot bearing more than
-    ``reflexes.load_threshold_N``), the peak vertical foot force, and the
-    actuators' work and cost of transport over the distance walked in that
+    ``reflexes.load_threshold_N``), the peak vertical foot force and the
+    force above the sliders' capacity (the share of loaded foot samples
+    over it and its impulse), and the actuators' work and cost of transport over the distance walked in that
     window (``cpg_drake.simulation.energy``)."""
     t = logs["t"]
     start = int(min(start, max(t.size - 2, 0)))
@@ -171,6 +172,13 @@ def GaitMetrics(scenario, logs, start: int = 0) -> dict:
         loaded = fz > scenario.reflexes.load_threshold_N
         m["flight_fraction"] = float(np.mean(~np.any(loaded, axis=0)))
         m["peak_foot_force_N"] = float(np.max(fz))
+        # Above the slider's capacity a foot is on its stop: the force the
+        # legs' compliance is there to keep it under.
+        over = np.clip(fz - scenario.robot.slider_capacity_N, 0.0, None)
+        m["foot_overload_fraction"] = float(
+            np.sum(over > 0) / max(np.sum(loaded), 1))
+        m["foot_overload_impulse_Ns"] = float(
+            np.sum(over) * scenario.output.log_period_s)
         m["mean_feet_loaded"] = float(np.mean(np.sum(loaded, axis=0)))
     work = logs.get("actuator_work")
     mass = float(logs.get("robot_mass_kg", 0.0))
