@@ -10,10 +10,11 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
+from cpg_drake.control.compliance import FootCompliance, ForceExcess
 from cpg_drake.control.foot_offsets import FootOffsetReflex
 from cpg_drake.control.foot_placement import FootPlacementReflex
 from cpg_drake.control.posture import StancePostureController
-from cpg_drake.control.reflex_config import (FootPlacementConfig,
+from cpg_drake.control.reflex_config import (ComplianceConfig, FootPlacementConfig,
                                              PostureConfig, ReflexConfig,
                                              StumbleConfig)
 from cpg_drake.control.state_analysis import (GroundPlane, RotationRpy,
@@ -126,6 +127,28 @@ def test_foot_placement_steps_toward_the_capture_point_while_swinging():
     d, _ = _Run(FootPlacementReflex(config, 200.0), fast,
                 k_vector=np.array([1.0, 1.0, 1.0, 0.0]))
     np.testing.assert_allclose(d[0, 1], config.max_step_m)
+
+
+def test_the_line_holding_step_puts_feet_on_the_side_the_body_drifted_to():
+    config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
+                                 line_gain=0.2, max_line_step_m=0.05)
+    swinging = dict(v_H=np.array([0.2, 0.0, 0.0]),
+                    in_swing=np.array([True, False, False, True]),
+                    phase=np.array([0.7, 0.1, 0.1, 0.7]))
+    k = np.array([0.2, 0.2, 0.2, 0.0])
+    # 0.1 m left of the line y = 0.3: swinging feet step 0.02 m left.
+    a = _Analysis(p_WB=np.array([1.0, 0.4, 0.64]), **swinging)
+    d, _ = _Run(FootPlacementReflex(config, 200.0, y0=0.3), a, k_vector=k)
+    np.testing.assert_allclose(d[[0, 3], 1], 0.2 * 0.1, rtol=1e-9)
+    np.testing.assert_allclose(d[[1, 2]], 0.0)
+    # Far right of it: capped.
+    a = _Analysis(p_WB=np.array([1.0, -2.0, 0.64]), **swinging)
+    d, _ = _Run(FootPlacementReflex(config, 200.0, y0=0.3), a, k_vector=k)
+    np.testing.assert_allclose(d[[0, 3], 1], -0.05, rtol=1e-9)
+    # Off by default.
+    d, _ = _Run(FootPlacementReflex(FootPlacementConfig(), 200.0), a,
+                k_vector=k)
+    np.testing.assert_allclose(d, 0.0, atol=1e-12)
 
 
 def test_foot_placement_lands_feet_where_a_level_body_would_put_them():
@@ -326,3 +349,56 @@ def test_the_supervisor_slows_down_and_stops_boosting_off_heading():
         1.0, [0, 0, 0.6, 0, 0, math.radians(40)], [0.5, 0, 0, 0, 0, 0],
         [1, 1.0], [0.0, 0.0], [0.0, 0.0, 0.0, 0.0])
     assert adjustment[0] == pytest.approx(-0.6)
+
+
+def test_force_excess_is_the_force_above_the_limits_along_the_force():
+    f = np.array([[300.0, 400.0, 2500.0],     # 500 N sideways, 2.5 kN up
+                  [0.0, 0.0, 900.0],          # under both limits
+                  [0.0, 0.0, -50.0],          # pulled down: never yields
+                  [-1200.0, 0.0, 0.0]])
+    e = ForceExcess(f, vertical_limit=2000.0, horizontal_limit=200.0)
+    np.testing.assert_allclose(e[0], [300 * 0.6, 400 * 0.6, 500.0])
+    np.testing.assert_allclose(e[1:3], 0.0)
+    np.testing.assert_allclose(e[3], [-1000.0, 0.0, 0.0])
+
+
+def test_compliance_yields_at_the_admittance_rate_and_returns_under_the_limit():
+    config = ComplianceConfig(enabled=True, vertical_limit_N=1500.0,
+                              damping_Ns_per_m=5000.0, max_rate_mps=10.0,
+                              max_offset_m=0.05, release_s=0.05)
+    f_B = np.tile([0.0, 0.0, 370.0], (4, 1))
+    f_B[1, 2] = 2000.0                   # RF 500 N over its limit
+    a = _Analysis(f_B=f_B)
+    module = FootCompliance(config, 200.0)
+    d, rate = _Run(module, a, seconds=0.1 - 1e-9)
+    # ḋ = e / b = 0.1 m/s for 20 ticks of 5 ms.
+    np.testing.assert_allclose(d[1], [0.0, 0.0, 0.1 * 0.1], atol=1e-12)
+    np.testing.assert_allclose(rate[1], [0.0, 0.0, 0.1], atol=1e-9)
+    np.testing.assert_allclose(np.delete(d, 1, axis=0), 0.0)
+    # Held on: capped at max_offset_m.
+    d, _ = _Run(module, a, seconds=1.0)
+    assert d[1, 2] == pytest.approx(0.05)
+    # Under the limit again: back to the pattern with time constant
+    # release_s.
+    context = module.CreateDefaultContext()
+    port = module.GetInputPort("state_analysis")
+    port.FixValue(context, AbstractValue.Make(a))
+    simulator = Simulator(module, context)
+    simulator.AdvanceTo(1.0)
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=np.tile([0.0, 0.0, 370.0], (4, 1)))))
+    simulator.AdvanceTo(1.1 - 1e-9)
+    d = module.GetOutputPort("foot_offsets").Eval(context)[:12]
+    assert d[5] == pytest.approx(0.05 * math.exp(-20 * 0.005 / 0.05))
+
+
+def test_compliance_swing_only_keeps_mid_stance_feet_stiff():
+    config = ComplianceConfig(enabled=True, swing_only=True,
+                              touchdown_fraction=0.25)
+    f_B = np.tile([0.0, 0.0, 3000.0], (4, 1))
+    # LF swinging, RF just landed, LH and RH in mid-stance.
+    a = _Analysis(f_B=f_B, in_swing=np.array([True, False, False, False]),
+                  phase=np.array([0.8, 0.05, 0.3, 0.4]))
+    d, _ = _Run(FootCompliance(config, 200.0), a, seconds=0.05)
+    assert d[0, 2] > 0 and d[1, 2] > 0
+    np.testing.assert_allclose(d[2:], 0.0)

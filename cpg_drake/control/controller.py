@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from cpg_drake.control.commands import CommandEvent, CommandSource
+from cpg_drake.control.compliance import FootCompliance
 from cpg_drake.control.contact_phase import ContactPhaseFeedback
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              MakeCpgParams, MakeHopfParams)
@@ -318,7 +319,8 @@ class ReflexController:
 def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
                         sensors: SensorGroup, config: ReflexConfig,
                         duty_factor: float,
-                        step_height_m: float = 0.08) -> ReflexController:
+                        step_height_m: float = 0.08,
+                        y0: float = 0.0) -> ReflexController:
     """Adds the state-analysis observer, the three reflex modules of the
     paper and the enabled foot-offset modules (posture, foot placement,
     stumble correction, with their ``FootOffsetReflex``), and connects the
@@ -326,7 +328,8 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
 
     The observer reads the sensors as a robot would: joint angles and
     rates, body roll-pitch-yaw, body acceleration and foot contact forces,
-    plus the CPG's gait phase.
+    plus the CPG's gait phase. ``y0``: the walking line y = y0 (W) of the
+    foot placement's line-holding step.
     """
     observer = builder.AddNamedSystem(
         "state_analysis", StateAnalysisObserver(config, duty_factor))
@@ -360,9 +363,12 @@ def AddReflexController(builder: DiagramBuilder, cpg: CpgController,
             step_height_m)
     if config.foot_placement.enabled:
         offset_modules["foot_placement"] = FootPlacementReflex(
-            config.foot_placement, rate)
+            config.foot_placement, rate, y0)
     if config.stumble.enabled:
         offset_modules["stumble"] = StumbleCorrection(config.stumble, rate)
+    if config.compliance.enabled:
+        offset_modules["compliance"] = FootCompliance(config.compliance,
+                                                      rate)
     if config.yaw_stroke.enabled:
         offset_modules["yaw_stroke"] = YawStroke(
             config.yaw_stroke, rate,

@@ -10,7 +10,10 @@ moved, while it swings (and before ``freeze_fraction`` of the swing), to
     forward_gain × (v_x - v_stride) √(h/g) fore-aft,
 
 (heading frame, converted to B; deadbands ignore the small errors of normal
-walking), capped at ``max_step_m``. The offset is held through the stance
+walking), capped at ``max_step_m``. A line-holding step (``line_gain``)
+adds line_gain × (y - y0) sideways in W, capped at ``max_line_step_m``:
+a steady sideways crab too slow for the deadband (a slow pace's) then
+meets feet placed on its side, which push the body back to its line. The offset is held through the stance
 that follows, where the foot is planted, and decays there once the error is
 gone. Any leg, at any phase of the gait, steps when it next swings; in a
 trot a diagonal pair steps together.
@@ -55,12 +58,16 @@ class FootPlacementReflex(FootOffsetModule):
             already places the feet for.
     """
 
-    def __init__(self, config: FootPlacementConfig, rate_hz: float):
+    def __init__(self, config: FootPlacementConfig, rate_hz: float,
+                 y0: float = 0.0):
+        """``y0``: the walking line y = y0 (W) of the line-holding step."""
         super().__init__(config, rate_hz)
+        self._y0 = float(y0)
         self._k_port = self.DeclareVectorInputPort("k_vector", 4)
 
     def Target(self, analysis, stride_mps: float) -> np.ndarray:
-        """The placement offset in B (x, y, 0) for the current velocity."""
+        """The placement offset in B (x, y, 0) for the current velocity,
+        plus the line-holding step."""
         c = self._config
         scale = math.sqrt(c.com_height_m / GRAVITY)
         vx = analysis.v_H[0] - stride_mps
@@ -78,7 +85,11 @@ class FootPlacementReflex(FootOffsetModule):
         R_WH = np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
                          [math.sin(yaw), math.cos(yaw), 0.0],
                          [0.0, 0.0, 1.0]])
-        offset_B = analysis.R_WB.T @ (R_WH @ offset_H)
+        offset_W = R_WH @ offset_H
+        if c.line_gain > 0.0:
+            offset_W[1] += np.clip(c.line_gain * (analysis.p_WB[1] - self._y0),
+                                   -c.max_line_step_m, c.max_line_step_m)
+        offset_B = analysis.R_WB.T @ offset_W
         offset_B[2] = 0.0
         return offset_B
 

@@ -269,6 +269,12 @@ class FootPlacementConfig:
     hip_height_m: float = Field(0.64, "the hips' height over the feet of "
                                 "the level body the correction aims at",
                                 gt=0)
+    line_gain: float = Field(
+        0.0, "sideways step per m the body is off its walking line y = y0 "
+        "(toward the side it is on, so it is pushed back; 0: off)",
+        unit="", ge=0)
+    max_line_step_m: float = Field(0.05, "largest line-holding step",
+                                   ge=0)
     stance_yield_m: float = Field(
         0.0, "sideways capture offset beyond which the planted feet "
         "yield sideways (their offset follows the foot), so that a pushed "
@@ -306,6 +312,41 @@ class StumbleConfig:
                                          ge=0, lt=1)
 
     def Validate(self, prefix: str = "reflexes.stumble") -> None:
+        """Raises ValueError naming the first bad field (under ``prefix``)."""
+        ValidateFields(self, prefix)
+
+
+@dataclasses.dataclass
+class ComplianceConfig:
+    """Compliance where the foot meets the world (beyond the paper): an
+    admittance on each foot's commanded position. Under its force limits a
+    foot follows its pattern through the stiff joint servos; the part of
+    the measured contact force f above them moves the commanded foot along
+    that force, ḋ = (f - f_limit) / ``damping_Ns_per_m`` (a damper in series
+    with the servo), so a foot that lands hard or is blocked yields instead
+    of meeting kilonewtons. Under the limits the offset returns to zero
+    with time constant ``release_s``. The limits are in the body frame B:
+    vertical (along B's z, push-up only) and horizontal (in B's x-y).
+    """
+
+    enabled: bool = Field(False, "switch the foot compliance on")
+    vertical_limit_N: float = Field(1800.0, "vertical foot force borne "
+                                    "without yielding", gt=0)
+    horizontal_limit_N: float = Field(1000.0, "horizontal foot force borne "
+                                      "without yielding", gt=0)
+    damping_Ns_per_m: float = Field(3000.0, "force excess per unit "
+                                    "yielding speed", unit="N·s/m", gt=0)
+    max_offset_m: float = Field(0.08, "largest yield of a foot", gt=0)
+    max_rate_mps: float = Field(1.5, "fastest yield", gt=0)
+    release_s: float = Field(0.1, "time constant of the return under the "
+                             "limits", gt=0)
+    swing_only: bool = Field(False, "yield only in the swing phase and "
+                             "the touchdown after it")
+    touchdown_fraction: float = Field(0.25, "share of the stance that "
+                                      "counts as touchdown", unit="", ge=0,
+                                      le=1)
+
+    def Validate(self, prefix: str = "reflexes.compliance") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
         ValidateFields(self, prefix)
 
@@ -430,6 +471,9 @@ class ReflexConfig:
     contact_phase: ContactPhaseConfig = Field(
         factory=ContactPhaseConfig, doc="contact-driven CPG phase (beyond "
                                         "the paper)")
+    compliance: ComplianceConfig = Field(
+        factory=ComplianceConfig, doc="foot compliance: admittance on the "
+                                      "commanded foot (beyond the paper)")
 
     def Validate(self, prefix: str = "reflexes") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""

@@ -230,7 +230,7 @@ def MakeQuadrupedDiagram(scenario, meshcat=None) -> QuadrupedDiagram:
     sensors = AddSensors(builder, plant, indices)
     reflex_controller = AddReflexController(
         builder, cpg, sensors, scenario.reflexes, library.duty_factor,
-        scenario.cpg.step_height_m)
+        scenario.cpg.step_height_m, y0=scenario.initial.y_m)
     supervisor = None
     if supervised:
         supervisor = AddWalkingSupervisor(
