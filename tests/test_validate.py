@@ -129,7 +129,8 @@ def test_shipped_suites_parse_with_the_sizes_asked_for():
     assert push.Set("sides").samples["validation"] >= 32
     assert set(push.sets) >= {"sides", "directions", "force_3000", "speed"}
     assert set(FindSuite("slope").sets) >= {"angle", "friction"}
-    assert set(FindSuite("flat").sets) == {"trot", "walk"}
+    assert set(FindSuite("flat").sets) == {"trot", "walk", "pace", "jump",
+                                          "bound", "pronk"}
     for name in ShippedSuiteNames():
         suite = FindSuite(name)
         for s in suite.sets.values():
