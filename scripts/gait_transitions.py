@@ -4,7 +4,7 @@ at a common speed (issue 14), and a 6x6 figure of the outcomes.
 
     python scripts/gait_transitions.py [--gaits walk trot ...] [--speed 0.5]
         [--switch 4] [--duration 8] [--controller next|gait] [--out DIR]
-        [--reuse [--rejudge]] [--quick]
+        [--gait-switch immediate|phase] [--reuse [--rejudge]] [--quick]
 
 Each pair (A, B) is the default scenario in gait A at ``--speed`` with one
 command, ``{time_s: SWITCH, gait: B}`` (the CPG blends the networks,
@@ -14,7 +14,10 @@ every pair with models/presets/next.yaml's controller, the one the pace,
 bound, jump and pronk are designed with (``GaitMotion.controller``), so
 that both gaits of a pair run with the controller they work with (the walk
 and the trot also walk with it); ``gait`` keeps the starting gait's own
-defaults. Runs are one after the other (one simulation at a time).
+defaults. ``--gait-switch`` sets ``cpg.gait_switch`` (default: the
+config's): phase takes the command in at a moment of the legs' phases
+(within one old-gait period of it); the times below still count from the
+command. Runs are one after the other (one simulation at a time).
 
 Judged per pair, after the switch: no fall; the joint commands continuous
 (the largest step |Δq - q̇ Δt| between 2 ms log samples from the switch
@@ -47,11 +50,15 @@ from cpg_drake.resources import LoadPreset
 LOG_PERIOD_S = 0.002
 
 
-def Text(a, b, speed, switch, duration, controller) -> str:
+def Text(a, b, speed, switch, duration, controller,
+         gait_switch=None) -> str:
     data = {}
     if controller == "next":
         data.update(LoadPreset("next"))
-    data.update({"cpg": {"gait": a, "gait_controller": controller == "gait"},
+    cpg = {"gait": a, "gait_controller": controller == "gait"}
+    if gait_switch is not None:
+        cpg["gait_switch"] = gait_switch
+    data.update({"cpg": cpg,
                  "speed_mps": speed, "duration_s": duration,
                  "commands": [{"time_s": switch, "gait": b}],
                  "output": {"log_period_s": LOG_PERIOD_S},
@@ -93,9 +100,17 @@ def Judge(logs, metrics, speed, switch, blend_s: float = 1.0) -> dict:
             recovered = float(t_mid[bad[-1] + 1] - switch)
     fell_after = (float(metrics["sim_time_s"]) - switch
                   if metrics["fell"] else None)
+    # When the new gait was taken in (the logged k vector's gait changes).
+    taken_in = None
+    if "k_vector" in logs:
+        gait = logs["k_vector"][0]
+        changed = np.nonzero((t >= switch - 1e-9) & (gait != gait[0]))[0]
+        if changed.size:
+            taken_in = float(t[changed[0]] - switch)
     return {"fell": bool(metrics["fell"]), "fell_after_switch_s": fell_after,
             "failure_reason": metrics["failure_reason"],
             "continuous": continuous, "command_step_after": jump,
+            "taken_in_after_s": taken_in,
             "command_step_steady": steady, "transition_time_s": recovered,
             "success": bool(not metrics["fell"] and continuous and
                             recovered is not None and recovered <= 2.0)}
@@ -116,11 +131,13 @@ def RunPair(a, b, args) -> dict:
             path.write_text(json.dumps(row, indent=1))
         return row
     s = LoadScenario(scenario_text=Text(a, b, args.speed, args.switch,
-                                        args.duration, args.controller))
+                                        args.duration, args.controller,
+                                        args.gait_switch))
     result = RunScenario(s, run_dir, f"{a} to {b}")
     m = result.metrics
     row = {"from": a, "to": b, "speed_mps": args.speed,
-           "switch_s": args.switch, "controller": args.controller}
+           "switch_s": args.switch, "controller": args.controller,
+           "gait_switch": args.gait_switch}
     if result.logs is None:
         row.update({"fell": False, "success": False,
                     "failure_reason": m["failure_reason"]})
@@ -187,6 +204,10 @@ def main(argv=None) -> int:
                    help="next: models/presets/next.yaml for every pair; "
                         "gait: each gait's own design settings (default "
                         "next)")
+    p.add_argument("--gait-switch", choices=("immediate", "phase"),
+                   default=None,
+                   help="cpg.gait_switch for every pair (default: the "
+                        "config's default)")
     p.add_argument("--out", type=Path, default=Path("gait_transitions"),
                    help="output directory (default gait_transitions)")
     p.add_argument("--reuse", action="store_true",
@@ -218,7 +239,9 @@ def main(argv=None) -> int:
     ok = sum(r["success"] for r in rows)
     Plot(rows, gaits, args.out / "transitions.png",
          f"gait transitions at {args.speed} m/s, switch at {args.switch} s "
-         f"({args.controller} controller): {ok}/{len(rows)} succeeded")
+         f"({args.controller} controller"
+         + (f", {args.gait_switch} switch" if args.gait_switch else "")
+         + f"): {ok}/{len(rows)} succeeded")
     print(f"{ok}/{len(rows)} succeeded; wrote {args.out / 'transitions.json'}"
           f" and {args.out / 'transitions.png'}")
     return 0

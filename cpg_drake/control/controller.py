@@ -101,10 +101,12 @@ SIGN_CHANGE_DELAY_S = 1e-3
 def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                 params: typing.Sequence[CpgParams],
                 robot_config: typing.Optional[RobotConfig] = None,
-                sign_change_times: typing.Sequence[float] = ()):
+                sign_change_times: typing.Sequence[float] = (),
+                sign_change_period_s: typing.Optional[float] = None):
     """Adds one CpgUnit per joint type and wires their outputs into the
     plant's desired-state input port (``plant`` None: the CPG alone).
-    ``sign_change_times``: when the units take in new neuron-gain signs
+    ``sign_change_times``: when the units take in new neuron-gain signs,
+    and with ``sign_change_period_s`` every so often from the first on
     (``CpgUnit``).
 
     With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
@@ -120,7 +122,8 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
         raise ValueError(f"AddCpgUnits needs one CpgParams per joint type "
                          f"{JOINT_TYPES}, got {len(params)}")
     units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(
-        p, joint, sign_change_times=sign_change_times))
+        p, joint, sign_change_times=sign_change_times,
+        sign_change_period_s=sign_change_period_s))
              for joint, p in zip(JOINT_TYPES, params)]
     # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps
     # the Python calls per step down. `per_unit` reorders the stacked ports
@@ -240,20 +243,29 @@ def AddCpgController(builder: DiagramBuilder, plant,
     else:
         # The commander's event at a gait command comes after the units'
         # own events at that time: the units take in its signs one step
-        # (of the default 1 ms plant) later.
+        # (of the default 1 ms plant) later. A command that waits for the
+        # legs' phases is taken in at one of the commander's phase checks:
+        # the units look one step after each.
         units, joint_command = AddCpgUnits(
             builder, plant, indices, params, robot_config,
             sign_change_times=[c.time_s + SIGN_CHANGE_DELAY_S
-                               for c in commands if c.gait])
+                               for c in commands if c.gait],
+            sign_change_period_s=(config.gait_switch_check_s
+                                  if config.gait_switch == "phase"
+                                  else None))
     source = builder.AddNamedSystem(
         "commands", CommandSource(config.gait, speed_mps, commands))
     commander = builder.AddNamedSystem("cpg_commander", CpgCommander(
         config, params, speed_mps, gaits=gaits,
         update_period_s=update_period_s,
         command_times=source.command_times,
-        stride_transition_s=stride_transition_s))
+        stride_transition_s=stride_transition_s,
+        gait_command_times=[c.time_s for c in commands if c.gait]))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
+    if commander.phase_switch:
+        builder.Connect((hopf or units[0]).get_phase_output_port(),
+                        commander.get_gait_phase_input_port())
     if hopf is not None:
         for k in range(len(JOINT_TYPES)):
             builder.Connect(commander.get_targets_output_port(k),
@@ -446,4 +458,9 @@ def AddWalkingSupervisor(builder: DiagramBuilder, sensors: SensorGroup,
                     supervisor.GetInputPort("command"))
     builder.Connect(supervisor.get_stride_adjustment_output_port(),
                     cpg.commander.get_stride_adjustment_input_port())
+    if cpg.commander.phase_switch:
+        # A gait command may wait for the legs' phases: the supervisor
+        # holds its integral until the blend of the gait in force ends.
+        builder.Connect(cpg.commander.get_gait_blend_output_port(),
+                        supervisor.GetInputPort("gait_blend"))
     return supervisor

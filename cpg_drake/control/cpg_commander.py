@@ -17,6 +17,12 @@ the supervisor's stride adjustment changes:
 * a stride adjustment: the coefficients, over ``HeadingConfig.transition_s``
   (passed as ``stride_transition_s``).
 
+A gait command is taken in at its time (``gait_switch: immediate``) or,
+with ``gait_switch: phase``, at the moment of the legs' phases that
+``cpg_drake.control.gait_switch`` chooses (within one old-gait period,
+looked at every ``gait_switch_check_s``); until then the old gait and its
+speed run on.
+
 At start the robot steps in place (the speed-0 entry) and the coefficients
 blend to the commanded speed over ``startup_s``. Everything it holds is
 discrete state, changed only by its events (at each command time and every
@@ -31,6 +37,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from cpg_drake.control.commands import GAIT_NAMES, GaitIndex, GaitName
+from cpg_drake.control.gait_switch import (CommonPhase, SwitchNow,
+                                           SwitchPhases)
 from cpg_drake.cpg.gaits import GAITS, GetGait
 from cpg_drake.cpg.hopf import HopfParams, ReflexRate
 from cpg_drake.cpg.params import (CpgParams, MakeTargets, NeuronSigns,
@@ -50,6 +58,9 @@ _ONCE = 1e9
 
 # The CPG models a scenario can run (``CpgConfig.model``).
 CPG_MODELS = ("tran2009", "hopf")
+
+# When a gait command is taken in (``CpgConfig.gait_switch``).
+GAIT_SWITCHES = ("immediate", "phase")
 
 
 @dataclasses.dataclass
@@ -109,6 +120,16 @@ class CpgConfig:
     gait_transition_s: float = Field(0.4, "blend time of run-time gait "
                                      "commands (network, leg offsets, "
                                      "period and patterns)", ge=0)
+    gait_switch: str = Field("immediate", "when a gait command is taken "
+                             "in: at its time (immediate) or at the moment "
+                             "of the legs' phases at which the legs that "
+                             "must shift are in swing at mid-blend (phase, "
+                             "within one old-gait period; cpg_drake.control."
+                             "gait_switch, docs/gaits.md)",
+                             choices=GAIT_SWITCHES)
+    gait_switch_check_s: float = Field(0.01, "with gait_switch: phase, how "
+                                       "often a pending gait command "
+                                       "checks the legs' phases", gt=0)
     startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
                              "to speed_mps", ge=0)
     interpolate_library: bool = Field(True, "interpolate between k-library "
@@ -188,6 +209,7 @@ class CpgCommander(LeafSystem):
         input_ports:
         - command
         - stride_adjustment
+        - gait_phase
         output_ports:
         - targets_hip_roll
         - targets_hip_pitch
@@ -195,24 +217,31 @@ class CpgCommander(LeafSystem):
         - targets_ankle
         - k_vector
         - duty_factor
+        - gait_blend
 
     Ports:
         command (2): [gait index, commanded speed (m/s)] (``CommandSource``).
         stride_adjustment (2): [speed boost, right-minus-left speed
             difference] (m/s) (``WalkingSupervisor``); unconnected: zero.
+        gait_phase (4): each leg's gait phase in [0, 1) (``CpgUnit``'s
+            ``phase``); read only with ``gait_switch: phase`` while a gait
+            command waits.
         targets_<joint> (``TargetsSize(N)``): unit k's targets vector.
         k_vector (4): [gait index, commanded speed, stride speed, speed
             difference] now in force.
         duty_factor (1): the stance fraction β of the pattern now running:
             the gait's, blended (smoothstep, as the patterns) over
             ``gait_transition_s`` after a gait command.
+        gait_blend (2): [gait index in force, when its blend ends (s;
+            -1 before any gait change)].
     """
 
     def __init__(self, config: CpgConfig, params: typing.Sequence[CpgParams],
                  speed_mps: float, gaits: typing.Iterable[str] = (),
                  update_period_s: typing.Optional[float] = None,
                  command_times: typing.Sequence[float] = (),
-                 stride_transition_s: float = 0.2):
+                 stride_transition_s: float = 0.2,
+                 gait_command_times: typing.Sequence[float] = ()):
         """
         Args:
             config: The CPG config (gait, step height, transitions, ...).
@@ -224,6 +253,9 @@ class CpgCommander(LeafSystem):
             update_period_s: How often to look at the stride adjustment
                 (the supervisor's period); None: only at command times.
             command_times: When the command changes (``CommandSource``).
+            gait_command_times: When the commanded gait changes: with
+                ``gait_switch: phase`` the commander checks the legs'
+                phases every ``gait_switch_check_s`` from the first on.
         """
         super().__init__()
         if len(params) != len(JOINT_TYPES):
@@ -274,6 +306,34 @@ class CpgCommander(LeafSystem):
             "duty_factor", 1, self._CalcDutyFactor,
             prerequisites_of_calc={self.time_ticket(),
                                    self.discrete_state_ticket(self._duty)})
+        # [commanded gait seen, when it was first seen]: a gait command
+        # waits from then (``gait_switch: phase``).
+        self._switch = self.DeclareDiscreteState(BasicVector(
+            [GaitIndex(gait), 0.0]))
+        self._gait_phase_port = self.DeclareVectorInputPort("gait_phase", 4)
+        self._gait_blend_port = self.DeclareVectorOutputPort(
+            "gait_blend", 2, self._CalcGaitBlend,
+            prerequisites_of_calc={self.discrete_state_ticket(self._k),
+                                   self.discrete_state_ticket(self._duty)})
+        self._phase_switch = config.gait_switch == "phase"
+        # The common phases at which each pair's blend may start.
+        self._switch_phases = {
+            (old, new): SwitchPhases(
+                GetGait(old).phase_offsets, GetGait(new).phase_offsets,
+                self._libraries[old].duty_factor,
+                self._libraries[new].duty_factor,
+                self._libraries[old].period, self._libraries[new].period,
+                config.gait_transition_s)
+            for old in self._libraries for new in self._libraries
+            if old != new} if self._phase_switch else {}
+        self._update_period_s = update_period_s
+        self._command_times = sorted(set(float(t) for t in command_times))
+        self._checks = self._phase_switch and len(gait_command_times) > 0
+        if self._checks:
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                period_sec=config.gait_switch_check_s,
+                offset_sec=float(min(gait_command_times)),
+                update=self._Update)
         if update_period_s is not None:
             self.DeclarePeriodicDiscreteUpdateEvent(
                 period_sec=update_period_s, offset_sec=update_period_s,
@@ -300,12 +360,24 @@ class CpgCommander(LeafSystem):
     def get_duty_factor_output_port(self):
         return self._duty_port
 
+    def get_gait_phase_input_port(self):
+        return self._gait_phase_port
+
+    def get_gait_blend_output_port(self):
+        return self._gait_blend_port
+
     # --- Queries. ---
 
     @property
     def gaits(self) -> typing.List[str]:
         """The gaits whose libraries and networks are loaded."""
         return list(self._libraries)
+
+    @property
+    def phase_switch(self) -> bool:
+        """Whether a gait command waits for the legs' phases
+        (``gait_switch: phase``)."""
+        return self._phase_switch
 
     @property
     def gait_transition_s(self) -> float:
@@ -397,6 +469,48 @@ class CpgCommander(LeafSystem):
                              difference])
         return k_vector, np.asarray(seen, dtype=float), targets
 
+    def PhaseCommand(self, t: float, command, k_vector, switch, phase):
+        """(command to act on, new switch state) at an event with
+        ``gait_switch: phase`` (pure): a command whose gait differs from
+        the one in force is held back, the old gait and speed kept, until
+        ``gait_switch.SwitchNow`` takes it in. ``switch``: [commanded gait
+        seen, when first seen]; ``phase``: the legs' phases, or a callable
+        that returns them (read only while a command waits)."""
+        command = np.asarray(command, dtype=float)
+        switch = np.array(switch, dtype=float)
+        new = int(round(float(command[0])))
+        if new != int(round(switch[0])):
+            switch = np.array([float(new), float(t)])
+        in_force = int(round(float(k_vector[0])))
+        if new == in_force:
+            return command, switch
+        old_gait, new_gait = GaitName(in_force), GaitName(new)
+        if new_gait not in self._libraries:
+            return command, switch   # Step names the missing gait
+        phase = phase() if callable(phase) else phase
+        if SwitchNow(t, switch[1],
+                     CommonPhase(phase, GetGait(old_gait).phase_offsets),
+                     self._switch_phases[(old_gait, new_gait)],
+                     self._libraries[old_gait].period,
+                     self._config.gait_switch_check_s):
+            return command, switch
+        return np.array([float(k_vector[0]), float(k_vector[1])]), switch
+
+    def LooksAtAdjustment(self, t: float) -> bool:
+        """Whether an event at t takes in a changed stride adjustment: at
+        the supervisor's ticks and the command times, not at the phase
+        checks between them (which would take it in sooner than without
+        them)."""
+        if not self._checks:
+            return True
+        if any(abs(t - c) < 1e-7 for c in self._command_times):
+            return True
+        period = self._update_period_s
+        if period is None:
+            return False
+        n = round(t / period)
+        return n >= 1 and abs(t - n * period) < 1e-7
+
     @staticmethod
     def DutyFactorAt(duty_state, t: float) -> float:
         """β at time t from the state [β before, β after, start, blend
@@ -411,6 +525,18 @@ class CpgCommander(LeafSystem):
         output.SetAtIndex(0, self.DutyFactorAt(
             context.get_discrete_state(self._duty).get_value(),
             context.get_time()))
+
+    def _CalcGaitBlend(self, context, output):
+        end = self._GaitBlendEnd(context)
+        output.SetFromVector([
+            context.get_discrete_state(self._k).get_value()[0],
+            end if np.isfinite(end) else -1.0])
+
+    def _GaitPhase(self, context):
+        if not self._gait_phase_port.HasValue(context):
+            raise RuntimeError("CpgCommander: gait_switch: phase needs the "
+                               "gait_phase input connected")
+        return self._gait_phase_port.Eval(context)
 
     def _GaitBlendEnd(self, context) -> float:
         """When the last gait change's blend ends (-inf: no change yet)."""
@@ -428,16 +554,28 @@ class CpgCommander(LeafSystem):
             difference, self._config.interpolate_library)
 
     def _Update(self, context, discrete_state):
-        adjustment = (self._adjustment_port.Eval(context)
-                      if self._adjustment_port.HasValue(context)
-                      else np.zeros(2))
+        t = context.get_time()
+        seen = context.get_discrete_state(self._seen).get_value()
+        if not self.LooksAtAdjustment(t):
+            adjustment = seen
+        elif self._adjustment_port.HasValue(context):
+            adjustment = self._adjustment_port.Eval(context)
+        else:
+            adjustment = np.zeros(2)
+        command = self._command_port.Eval(context)
+        k_now = context.get_discrete_state(self._k).get_value()
+        if self._phase_switch:
+            command, switch = self.PhaseCommand(
+                t, command, k_now,
+                context.get_discrete_state(self._switch).get_value(),
+                lambda: self._GaitPhase(context))
+            discrete_state.get_mutable_vector(self._switch).SetFromVector(
+                switch)
         k_vector, seen, targets = self.Step(
-            context.get_time(), self._command_port.Eval(context), adjustment,
-            context.get_discrete_state(self._k).get_value(),
-            context.get_discrete_state(self._seen).get_value(),
+            t, command, adjustment, k_now, seen,
             [context.get_discrete_state(i).get_value()
              for i in self._targets], self._GaitBlendEnd(context))
-        old_gait = context.get_discrete_state(self._k).get_value()[0]
+        old_gait = k_now[0]
         if int(round(k_vector[0])) != int(round(old_gait)):
             t = context.get_time()
             beta = self.DutyFactorAt(

@@ -188,6 +188,17 @@ def GaitChange(gait_state, gait: float, t: float, blend_s: float):
     return bool(t < changed_at + blend_s + 1e-9), state
 
 
+def HoldForGaitBlend(holding: bool, command, gait_blend, t: float):
+    """(holding, command with the gait in force) given the commander's
+    ``gait_blend`` [gait index in force, when its blend ends]: the
+    integral is also held while the commanded gait waits and until the
+    blend of the gait in force ends."""
+    in_force, blend_end = (float(v) for v in gait_blend)
+    waiting = int(round(float(command[0]))) != int(round(in_force))
+    holding = bool(holding or waiting or t < blend_end + 1e-9)
+    return holding, np.array([in_force, float(command[1])])
+
+
 class WalkingSupervisor(LeafSystem):
     """Heading and speed loops on the CPG's k vector (see the module).
 
@@ -198,6 +209,7 @@ class WalkingSupervisor(LeafSystem):
         - body_pose_rpy
         - body_velocity
         - command
+        - gait_blend
         output_ports:
         - stride_adjustment
 
@@ -206,6 +218,9 @@ class WalkingSupervisor(LeafSystem):
         body_velocity (6): v_WB and ω_WB in W.
         command (2): [gait index, commanded speed (m/s)]
             (``CommandSource``).
+        gait_blend (2): [gait index in force, when its blend ends]
+            (``CpgCommander``, with ``gait_switch: phase``); unconnected:
+            the command's gait is in force from its time.
         stride_adjustment (2): [speed boost (negative: a slow-down while
             off heading), right-minus-left speed difference] (m/s), what
             the ``CpgCommander`` adds to the commanded speed per side.
@@ -214,7 +229,10 @@ class WalkingSupervisor(LeafSystem):
     a gait command to the end of its blend (``gait_transition_s``) the
     speed loop's integral is held at zero: the distance the old gait made
     or lost says nothing of the new gait's stride, and the blend's own
-    slow-down is not one to make up.
+    slow-down is not one to make up. With ``gait_blend`` connected (a
+    gait command may wait for the legs' phases) it is also held while the
+    commanded gait is not yet in force and until that blend ends, and the
+    speed range is the gait in force's.
     """
 
     def __init__(self, heading: HeadingConfig, speed: SpeedControlConfig,
@@ -238,6 +256,7 @@ class WalkingSupervisor(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("body_pose_rpy", 6)
         self._velocity_port = self.DeclareVectorInputPort("body_velocity", 6)
         self._command_port = self.DeclareVectorInputPort("command", 2)
+        self._gait_blend_port = self.DeclareVectorInputPort("gait_blend", 2)
         self._adjustment = self.DeclareDiscreteState(BasicVector([0.0, 0.0]))
         self._filters = self.DeclareDiscreteState(
             BasicVector([0.0, 0.0, 0.0, 0.0]))
@@ -300,6 +319,9 @@ class WalkingSupervisor(LeafSystem):
         holding, gait_change = GaitChange(
             context.get_discrete_state(self._gait_change).get_value(),
             command[0], t, self._gait_transition_s)
+        if self._gait_blend_port.HasValue(context):
+            holding, command = HoldForGaitBlend(
+                holding, command, self._gait_blend_port.Eval(context), t)
         if holding:
             filters = np.array(filters)
             filters[0] = 0.0
