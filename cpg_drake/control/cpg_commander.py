@@ -306,10 +306,11 @@ class CpgCommander(LeafSystem):
             "duty_factor", 1, self._CalcDutyFactor,
             prerequisites_of_calc={self.time_ticket(),
                                    self.discrete_state_ticket(self._duty)})
-        # [commanded gait seen, when it was first seen]: a gait command
-        # waits from then (``gait_switch: phase``).
+        # [commanded gait seen, when it was first seen, the common phase
+        # at the last check (NaN: none)]: a gait command waits from then
+        # (``gait_switch: phase``).
         self._switch = self.DeclareDiscreteState(BasicVector(
-            [GaitIndex(gait), 0.0]))
+            [GaitIndex(gait), 0.0, np.nan]))
         self._gait_phase_port = self.DeclareVectorInputPort("gait_phase", 4)
         self._gait_blend_port = self.DeclareVectorOutputPort(
             "gait_blend", 2, self._CalcGaitBlend,
@@ -474,26 +475,30 @@ class CpgCommander(LeafSystem):
         ``gait_switch: phase`` (pure): a command whose gait differs from
         the one in force is held back, the old gait and speed kept, until
         ``gait_switch.SwitchNow`` takes it in. ``switch``: [commanded gait
-        seen, when first seen]; ``phase``: the legs' phases, or a callable
-        that returns them (read only while a command waits)."""
+        seen, when first seen, the common phase at the last check (NaN:
+        none)]; ``phase``: the legs' phases, or a callable that returns
+        them (read only while a command waits)."""
         command = np.asarray(command, dtype=float)
         switch = np.array(switch, dtype=float)
         new = int(round(float(command[0])))
         if new != int(round(switch[0])):
-            switch = np.array([float(new), float(t)])
+            switch = np.array([float(new), float(t), np.nan])
         in_force = int(round(float(k_vector[0])))
         if new == in_force:
+            switch[2] = np.nan
             return command, switch
         old_gait, new_gait = GaitName(in_force), GaitName(new)
         if new_gait not in self._libraries:
             return command, switch   # Step names the missing gait
         phase = phase() if callable(phase) else phase
-        if SwitchNow(t, switch[1],
-                     CommonPhase(phase, GetGait(old_gait).phase_offsets),
+        common = CommonPhase(phase, GetGait(old_gait).phase_offsets)
+        if SwitchNow(t, switch[1], common, switch[2],
                      self._switch_phases[(old_gait, new_gait)],
                      self._libraries[old_gait].period,
                      self._config.gait_switch_check_s):
+            switch[2] = np.nan
             return command, switch
+        switch[2] = common
         return np.array([float(k_vector[0]), float(k_vector[1])]), switch
 
     def LooksAtAdjustment(self, t: float) -> bool:

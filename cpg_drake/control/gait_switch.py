@@ -101,8 +101,14 @@ def SwitchPhases(old_offsets, new_offsets, old_duty: float,
     candidates = np.mod(-lag, 1.0)[moving]
     costs = np.sum(np.abs(shifts) * np.abs(Wrap(candidates[:, None] + lag)),
                    axis=1)
+    # J's largest values are where some shifting leg is mid-stance.
+    worst = np.mod(0.5 - lag, 1.0)[moving]
+    highest = np.sum(np.abs(shifts) * np.abs(Wrap(worst[:, None] + lag)),
+                     axis=1).max()
+    if highest - costs.min() <= _COST_TOLERANCE:
+        return np.zeros(0)   # every moment is as good: no wait
     best = candidates[costs <= costs.min() + _COST_TOLERANCE]
-    return np.unique(best)
+    return np.unique(np.round(best, 12))
 
 
 def SwitchWait(common_phase: float, switch_phases: typing.Sequence[float],
@@ -116,12 +122,25 @@ def SwitchWait(common_phase: float, switch_phases: typing.Sequence[float],
 
 
 def SwitchNow(t: float, commanded_at: float, common_phase: float,
-              switch_phases: typing.Sequence[float], period: float,
-              check_s: float) -> bool:
+              previous_phase: float, switch_phases: typing.Sequence[float],
+              period: float, check_s: float) -> bool:
     """Whether a gait commanded at ``commanded_at`` is taken in at a check
-    at time t: a switch phase is within half a check interval (either
-    side) of the common phase, or one old period has passed."""
+    at time t, the common phase at ``common_phase`` and at the previous
+    check at ``previous_phase`` (NaN: this is the first look): a switch
+    phase is in the span the common phase went through since the previous
+    check, each span shifted by half a nominal check (h / 2 / period), so
+    the switch is at the check nearest to it; at the first look, within
+    half a nominal check either side. Or one old period has passed. (A
+    span, not a window round the phase: the contact-driven phase feedback
+    may advance the phase by more than a nominal check between two.)"""
     if len(switch_phases) == 0 or t - commanded_at >= period - 0.5 * check_s:
         return True
-    near = np.abs(Wrap(np.asarray(switch_phases, float) - common_phase))
-    return bool(near.min() * period <= 0.5 * check_s + 1e-12)
+    half = 0.5 * check_s / period
+    phases = np.asarray(switch_phases, float)
+    advance = float(np.mod(common_phase - previous_phase, 1.0))
+    if np.isnan(previous_phase) or advance > 0.5:   # first look, or back
+        near = np.abs(Wrap(phases - common_phase))
+        return bool(near.min() <= half + 1e-12)
+    # (previous + half, phase + half], going forward round the cycle.
+    ahead = np.mod(phases - (previous_phase + half), 1.0)
+    return bool(np.any((ahead > 0.0) & (ahead <= advance + 1e-12)))
