@@ -12,7 +12,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from cpg_drake.control.commands import CommandEvent, CommandSource, GaitIndex
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
-                                             MakeCpgParams)
+                                             MakeCpgParams, PhaseChecksFrom)
 from cpg_drake.control.gait_switch import (CommonPhase, PhaseShifts,
                                            SwitchCost, SwitchNow,
                                            SwitchPhases, SwitchWait, Wrap)
@@ -140,7 +140,7 @@ def _PhaseCommander(phase, commands, config=None):
         config, MakeCpgParams(config, 0.5), 0.5,
         gaits=[c.gait for c in commands if c.gait], update_period_s=0.1,
         command_times=source.command_times,
-        gait_command_times=[c.time_s for c in commands if c.gait]))
+        phase_checks_from_s=PhaseChecksFrom(config, commands)))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
     phases = builder.AddSystem(ConstantVectorSource(np.asarray(phase, float)))
@@ -205,7 +205,7 @@ def test_phase_checks_leave_the_stride_adjustment_to_the_ticks():
     commander = CpgCommander(config, MakeCpgParams(config, 0.5), 0.5,
                              gaits=["pronk"], update_period_s=0.1,
                              command_times=[0.35],
-                             gait_command_times=[0.35])
+                             phase_checks_from_s=0.35)
     assert commander.LooksAtAdjustment(0.35)
     assert commander.LooksAtAdjustment(0.4)
     assert not commander.LooksAtAdjustment(0.36)
@@ -213,5 +213,17 @@ def test_phase_checks_leave_the_stride_adjustment_to_the_ticks():
         dataclasses.replace(config, gait_switch="immediate"),
         MakeCpgParams(config, 0.5), 0.5, gaits=["pronk"],
         update_period_s=0.1, command_times=[0.35],
-        gait_command_times=[0.35])
+        phase_checks_from_s=None)
     assert immediate.LooksAtAdjustment(0.36)
+
+
+def test_phase_checks_start_at_the_first_command_that_may_wait():
+    phase = CpgConfig(gait_switch="phase")
+    walk, bound = (CommandEvent(time_s=1.0, gait="walk"),
+                   CommandEvent(time_s=3.0, gait="bound"))
+    speed = CommandEvent(time_s=0.5, speed_mps=0.7)
+    # Trot to walk: no moment is better (a flat J), taken in at once.
+    assert PhaseChecksFrom(phase, [speed, walk]) is None
+    # Then walk to bound waits.
+    assert PhaseChecksFrom(phase, [bound, speed, walk]) == 3.0
+    assert PhaseChecksFrom(CpgConfig(), [walk, bound]) is None

@@ -40,7 +40,9 @@ class CommandEvent:
     """A run-time change of speed and/or gait at ``time_s``.
 
     A new gait blends its network, leg offsets, period and coefficients in
-    over ``cpg.gait_transition_s``, a new speed its coefficients over
+    over ``cpg.gait_transition_s`` (from ``time_s``, or with
+    ``cpg.gait_switch: phase`` from a moment of the legs' phases within
+    one old-gait period after it), a new speed its coefficients over
     ``cpg.transition_s``.
     """
 

@@ -22,6 +22,7 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 from cpg_drake.control.commands import CommandEvent, CommandSource
 from cpg_drake.control.contact_phase import ContactPhaseFeedback
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
+                                             PhaseChecksFrom,
                                              MakeCpgParams, MakeHopfParams)
 from cpg_drake.control.reflex_config import ReflexConfig
 from cpg_drake.control.foot_offsets import FootOffsetReflex
@@ -102,11 +103,12 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                 params: typing.Sequence[CpgParams],
                 robot_config: typing.Optional[RobotConfig] = None,
                 sign_change_times: typing.Sequence[float] = (),
-                sign_change_period_s: typing.Optional[float] = None):
+                sign_checks: typing.Optional[
+                    typing.Tuple[float, float]] = None):
     """Adds one CpgUnit per joint type and wires their outputs into the
     plant's desired-state input port (``plant`` None: the CPG alone).
     ``sign_change_times``: when the units take in new neuron-gain signs,
-    and with ``sign_change_period_s`` every so often from the first on
+    and ``sign_checks`` (first time, period) when they also look for them
     (``CpgUnit``).
 
     With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
@@ -123,7 +125,7 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                          f"{JOINT_TYPES}, got {len(params)}")
     units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(
         p, joint, sign_change_times=sign_change_times,
-        sign_change_period_s=sign_change_period_s))
+        sign_checks=sign_checks))
              for joint, p in zip(JOINT_TYPES, params)]
     # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps
     # the Python calls per step down. `per_unit` reorders the stacked ports
@@ -232,6 +234,7 @@ def AddCpgController(builder: DiagramBuilder, plant,
     """
     params = MakeCpgParams(config, speed_mps)
     gaits = [c.gait for c in commands if c.gait]
+    checks_from = PhaseChecksFrom(config, commands)
     hopf = None
     units = []
     if config.model == "hopf":
@@ -250,9 +253,9 @@ def AddCpgController(builder: DiagramBuilder, plant,
             builder, plant, indices, params, robot_config,
             sign_change_times=[c.time_s + SIGN_CHANGE_DELAY_S
                                for c in commands if c.gait],
-            sign_change_period_s=(config.gait_switch_check_s
-                                  if config.gait_switch == "phase"
-                                  else None))
+            sign_checks=(None if checks_from is None else
+                         (checks_from + SIGN_CHANGE_DELAY_S,
+                          config.gait_switch_check_s)))
     source = builder.AddNamedSystem(
         "commands", CommandSource(config.gait, speed_mps, commands))
     commander = builder.AddNamedSystem("cpg_commander", CpgCommander(
@@ -260,7 +263,7 @@ def AddCpgController(builder: DiagramBuilder, plant,
         update_period_s=update_period_s,
         command_times=source.command_times,
         stride_transition_s=stride_transition_s,
-        gait_command_times=[c.time_s for c in commands if c.gait]))
+        phase_checks_from_s=checks_from))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
     if commander.phase_switch:

@@ -200,6 +200,36 @@ def MakeHopfParams(config: CpgConfig, params: typing.Sequence[CpgParams],
                       duty_rate_per_s=config.hopf.duty_rate_per_s)
 
 
+def GaitSwitchPhases(config: CpgConfig, old: KLibrary,
+                     new: KLibrary) -> np.ndarray:
+    """The common phases of gait ``old`` at which a blend to ``new`` may
+    start (``gait_switch.SwitchPhases`` with the k-libraries' duty factors
+    and periods; empty: no moment is better, at once)."""
+    return SwitchPhases(GetGait(old.gait).phase_offsets,
+                        GetGait(new.gait).phase_offsets, old.duty_factor,
+                        new.duty_factor, old.period, new.period,
+                        config.gait_transition_s)
+
+
+def PhaseChecksFrom(config: CpgConfig, commands) -> typing.Optional[float]:
+    """With ``gait_switch: phase``, the time of the first gait command
+    (``CommandEvent``s) that may wait for the legs' phases, from which the
+    commander checks them (None: immediate, or no command waits: then
+    every gait command is taken in at its time, as immediate)."""
+    if config.gait_switch != "phase":
+        return None
+    gait = GetGait(config.gait).name
+    for c in sorted(commands, key=lambda c: c.time_s):
+        if not c.gait or GetGait(c.gait).name == gait:
+            continue
+        new = GetGait(c.gait).name
+        if GaitSwitchPhases(config, LoadKLibrary(gait),
+                            LoadKLibrary(new)).size:
+            return float(c.time_s)
+        gait = new
+    return None
+
+
 class CpgCommander(LeafSystem):
     """The k vector and the CPG units' targets (see the module).
 
@@ -241,7 +271,7 @@ class CpgCommander(LeafSystem):
                  update_period_s: typing.Optional[float] = None,
                  command_times: typing.Sequence[float] = (),
                  stride_transition_s: float = 0.2,
-                 gait_command_times: typing.Sequence[float] = ()):
+                 phase_checks_from_s: typing.Optional[float] = None):
         """
         Args:
             config: The CPG config (gait, step height, transitions, ...).
@@ -253,9 +283,10 @@ class CpgCommander(LeafSystem):
             update_period_s: How often to look at the stride adjustment
                 (the supervisor's period); None: only at command times.
             command_times: When the command changes (``CommandSource``).
-            gait_command_times: When the commanded gait changes: with
-                ``gait_switch: phase`` the commander checks the legs'
-                phases every ``gait_switch_check_s`` from the first on.
+            phase_checks_from_s: With ``gait_switch: phase``, when the
+                commander starts checking the legs' phases, every
+                ``gait_switch_check_s`` (``PhaseChecksFrom``; None: no
+                checks, a gait command is taken in at its time).
         """
         super().__init__()
         if len(params) != len(JOINT_TYPES):
@@ -319,21 +350,17 @@ class CpgCommander(LeafSystem):
         self._phase_switch = config.gait_switch == "phase"
         # The common phases at which each pair's blend may start.
         self._switch_phases = {
-            (old, new): SwitchPhases(
-                GetGait(old).phase_offsets, GetGait(new).phase_offsets,
-                self._libraries[old].duty_factor,
-                self._libraries[new].duty_factor,
-                self._libraries[old].period, self._libraries[new].period,
-                config.gait_transition_s)
+            (old, new): GaitSwitchPhases(config, self._libraries[old],
+                                         self._libraries[new])
             for old in self._libraries for new in self._libraries
             if old != new} if self._phase_switch else {}
         self._update_period_s = update_period_s
         self._command_times = sorted(set(float(t) for t in command_times))
-        self._checks = self._phase_switch and len(gait_command_times) > 0
+        self._checks = self._phase_switch and phase_checks_from_s is not None
         if self._checks:
             self.DeclarePeriodicDiscreteUpdateEvent(
                 period_sec=config.gait_switch_check_s,
-                offset_sec=float(min(gait_command_times)),
+                offset_sec=float(phase_checks_from_s),
                 update=self._Update)
         if update_period_s is not None:
             self.DeclarePeriodicDiscreteUpdateEvent(

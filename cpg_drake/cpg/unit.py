@@ -117,15 +117,15 @@ class CpgUnit(LeafSystem):
 
     def __init__(self, params: CpgParams, name: str = "cpg_unit",
                  sign_change_times: typing.Sequence[float] = (),
-                 sign_change_period_s: typing.Optional[float] = None):
+                 sign_checks: typing.Optional[
+                     typing.Tuple[float, float]] = None):
         """
         Args:
             sign_change_times: When the targets' neuron-gain signs may
                 change (after a gait command): the unit takes them in then
                 (``_ApplySigns``); at no other time.
-            sign_change_period_s: With it, the unit also looks for new
-                signs every this often from the first of
-                ``sign_change_times`` on (a gait command that waits for
+            sign_checks: (first time, period): the unit also looks for
+                new signs at these times (a gait command that waits for
                 the legs' phases changes them at a time not known when
                 building).
         """
@@ -140,15 +140,16 @@ class CpgUnit(LeafSystem):
         self.DeclareContinuousState(BasicVector(x0))
         # The signs s_i of κ_i in force (the targets' own until a change).
         self._signs = self.DeclareDiscreteState(BasicVector(params.signs))
-        self._sign_changes = bool(len(sign_change_times))
+        self._sign_changes = bool(len(sign_change_times)) or \
+            sign_checks is not None
         for t in sorted(set(sign_change_times)):
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 period_sec=_ONCE, offset_sec=float(t),
                 update=self._ApplySigns)
-        if self._sign_changes and sign_change_period_s is not None:
+        if sign_checks is not None:
             self.DeclarePeriodicUnrestrictedUpdateEvent(
-                period_sec=float(sign_change_period_s),
-                offset_sec=float(min(sign_change_times)),
+                period_sec=float(sign_checks[1]),
+                offset_sec=float(sign_checks[0]),
                 update=self._ApplySigns)
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
         self._targets_port = self.DeclareVectorInputPort(
