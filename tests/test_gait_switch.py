@@ -227,3 +227,35 @@ def test_phase_checks_start_at_the_first_command_that_may_wait():
     # Then walk to bound waits.
     assert PhaseChecksFrom(phase, [bound, speed, walk]) == 3.0
     assert PhaseChecksFrom(CpgConfig(), [walk, bound]) is None
+
+
+def test_the_cpg_alone_switches_at_the_closed_form_moment():
+    """The CPG without a robot (no phase feedback): the trot's common
+    phase is t / 0.5 s, 0 at the command at 1 s, so the pronk's blend
+    starts at the check nearest to 1 + 0.5 s x (the switch phase), and
+    the units take the pronk's signs in one step after it."""
+    from cpg_drake.control.controller import AddCpgController
+    config = CpgConfig(gait_switch="phase")
+    start = SwitchPhases(*_Pair("trot", "pronk"))[0]
+    moment = 1.0 + 0.5 * start
+    check = round(moment / 0.01) * 0.01
+    builder = DiagramBuilder()
+    cpg = AddCpgController(builder, None, None, config, 0.5,
+                           [CommandEvent(time_s=1.0, gait="pronk")])
+    simulator = Simulator(builder.Build())
+    root = simulator.get_context()
+    context = cpg.commander.GetMyContextFromRoot(root)
+    simulator.AdvanceTo(check - 0.004)
+    assert cpg.commander.Gait(context) == "trot"
+    simulator.AdvanceTo(check + 0.004)
+    assert cpg.commander.Gait(context) == "pronk"
+    t0, d = _OffsetBlendStart(cpg.commander, context)
+    assert t0 == pytest.approx(check) and d == 0.4
+    pronk = MakeCpgParams(dataclasses.replace(config, gait="pronk"), 0.5)
+    # (The hip roll's and the knee's signs differ from the trot's.)
+    assert any(np.any(p.signs != q.signs)
+               for p, q in zip(pronk, MakeCpgParams(config, 0.5)))
+    for unit, p in zip(cpg.units, pronk):
+        signs = unit.GetMyContextFromRoot(root).get_discrete_state(
+            0).get_value()
+        np.testing.assert_array_equal(signs, p.signs)
