@@ -286,7 +286,8 @@ class CpgCommander(LeafSystem):
             phase_checks_from_s: With ``gait_switch: phase``, when the
                 commander starts checking the legs' phases, every
                 ``gait_switch_check_s`` (``PhaseChecksFrom``; None: no
-                checks, a gait command is taken in at its time).
+                checks, a waiting gait command is looked at only at the
+                command times and the supervisor's ticks).
         """
         super().__init__()
         if len(params) != len(JOINT_TYPES):
