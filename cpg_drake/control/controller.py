@@ -23,6 +23,7 @@ from cpg_drake.control.commands import CommandEvent, CommandSource
 from cpg_drake.control.compliance import FootCompliance
 from cpg_drake.control.contact_phase import ContactPhaseFeedback
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
+                                             PhaseChecksFrom,
                                              MakeCpgParams, MakeHopfParams)
 from cpg_drake.control.reflex_config import ReflexConfig
 from cpg_drake.control.foot_offsets import FootOffsetReflex
@@ -102,10 +103,13 @@ SIGN_CHANGE_DELAY_S = 1e-3
 def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
                 params: typing.Sequence[CpgParams],
                 robot_config: typing.Optional[RobotConfig] = None,
-                sign_change_times: typing.Sequence[float] = ()):
+                sign_change_times: typing.Sequence[float] = (),
+                sign_checks: typing.Optional[
+                    typing.Tuple[float, float]] = None):
     """Adds one CpgUnit per joint type and wires their outputs into the
     plant's desired-state input port (``plant`` None: the CPG alone).
-    ``sign_change_times``: when the units take in new neuron-gain signs
+    ``sign_change_times``: when the units take in new neuron-gain signs,
+    and ``sign_checks`` (first time, period) when they also look for them
     (``CpgUnit``).
 
     With ``robot_config.pd_controlled`` False (e.g. a continuous plant) the
@@ -121,7 +125,8 @@ def AddCpgUnits(builder: DiagramBuilder, plant, indices: QuadrupedIndices,
         raise ValueError(f"AddCpgUnits needs one CpgParams per joint type "
                          f"{JOINT_TYPES}, got {len(params)}")
     units = [builder.AddNamedSystem(f"cpg_{joint}", CpgUnit(
-        p, joint, sign_change_times=sign_change_times))
+        p, joint, sign_change_times=sign_change_times,
+        sign_checks=sign_checks))
              for joint, p in zip(JOINT_TYPES, params)]
     # Each unit's desired_state is [θ (4); θ̇ (4)]; one port per unit keeps
     # the Python calls per step down. `per_unit` reorders the stacked ports
@@ -230,6 +235,7 @@ def AddCpgController(builder: DiagramBuilder, plant,
     """
     params = MakeCpgParams(config, speed_mps)
     gaits = [c.gait for c in commands if c.gait]
+    checks_from = PhaseChecksFrom(config, commands)
     hopf = None
     units = []
     if config.model == "hopf":
@@ -241,20 +247,29 @@ def AddCpgController(builder: DiagramBuilder, plant,
     else:
         # The commander's event at a gait command comes after the units'
         # own events at that time: the units take in its signs one step
-        # (of the default 1 ms plant) later.
+        # (of the default 1 ms plant) later. A command that waits for the
+        # legs' phases is taken in at one of the commander's phase checks:
+        # the units look one step after each.
         units, joint_command = AddCpgUnits(
             builder, plant, indices, params, robot_config,
             sign_change_times=[c.time_s + SIGN_CHANGE_DELAY_S
-                               for c in commands if c.gait])
+                               for c in commands if c.gait],
+            sign_checks=(None if checks_from is None else
+                         (checks_from + SIGN_CHANGE_DELAY_S,
+                          config.gait_switch_check_s)))
     source = builder.AddNamedSystem(
         "commands", CommandSource(config.gait, speed_mps, commands))
     commander = builder.AddNamedSystem("cpg_commander", CpgCommander(
         config, params, speed_mps, gaits=gaits,
         update_period_s=update_period_s,
         command_times=source.command_times,
-        stride_transition_s=stride_transition_s))
+        stride_transition_s=stride_transition_s,
+        phase_checks_from_s=checks_from))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
+    if commander.phase_switch:
+        builder.Connect((hopf or units[0]).get_phase_output_port(),
+                        commander.get_gait_phase_input_port())
     if hopf is not None:
         for k in range(len(JOINT_TYPES)):
             builder.Connect(commander.get_targets_output_port(k),
@@ -452,4 +467,9 @@ def AddWalkingSupervisor(builder: DiagramBuilder, sensors: SensorGroup,
                     supervisor.GetInputPort("command"))
     builder.Connect(supervisor.get_stride_adjustment_output_port(),
                     cpg.commander.get_stride_adjustment_input_port())
+    if cpg.commander.phase_switch:
+        # A gait command may wait for the legs' phases: the supervisor
+        # holds its integral until the blend of the gait in force ends.
+        builder.Connect(cpg.commander.get_gait_blend_output_port(),
+                        supervisor.GetInputPort("gait_blend"))
     return supervisor

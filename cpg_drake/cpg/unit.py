@@ -116,12 +116,18 @@ class CpgUnit(LeafSystem):
     """
 
     def __init__(self, params: CpgParams, name: str = "cpg_unit",
-                 sign_change_times: typing.Sequence[float] = ()):
+                 sign_change_times: typing.Sequence[float] = (),
+                 sign_checks: typing.Optional[
+                     typing.Tuple[float, float]] = None):
         """
         Args:
             sign_change_times: When the targets' neuron-gain signs may
                 change (after a gait command): the unit takes them in then
                 (``_ApplySigns``); at no other time.
+            sign_checks: (first time, period): the unit also looks for
+                new signs at these times (a gait command that waits for
+                the legs' phases changes them at a time not known when
+                building).
         """
         super().__init__()
         self.set_name(name)
@@ -134,10 +140,16 @@ class CpgUnit(LeafSystem):
         self.DeclareContinuousState(BasicVector(x0))
         # The signs s_i of κ_i in force (the targets' own until a change).
         self._signs = self.DeclareDiscreteState(BasicVector(params.signs))
-        self._sign_changes = bool(len(sign_change_times))
+        self._sign_changes = bool(len(sign_change_times)) or \
+            sign_checks is not None
         for t in sorted(set(sign_change_times)):
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 period_sec=_ONCE, offset_sec=float(t),
+                update=self._ApplySigns)
+        if sign_checks is not None:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                period_sec=float(sign_checks[1]),
+                offset_sec=float(sign_checks[0]),
                 update=self._ApplySigns)
         self._reflex_port = self.DeclareVectorInputPort("reflex", NUM_LEGS)
         self._targets_port = self.DeclareVectorInputPort(
