@@ -131,16 +131,22 @@ def test_foot_placement_steps_toward_the_capture_point_while_swinging():
 
 def test_the_line_holding_step_puts_feet_on_the_side_the_body_drifted_to():
     config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
-                                 line_gain=0.2, max_line_step_m=0.05)
+                                 line_gain=0.4, max_line_step_m=0.05,
+                                 line_fade_speed_mps=0.4)
     swinging = dict(v_H=np.array([0.2, 0.0, 0.0]),
                     in_swing=np.array([True, False, False, True]),
                     phase=np.array([0.7, 0.1, 0.1, 0.7]))
     k = np.array([0.2, 0.2, 0.2, 0.0])
-    # 0.1 m left of the line y = 0.3: swinging feet step 0.02 m left.
+    # 0.1 m left of the line y = 0.3, striding at half the fade speed:
+    # swinging feet step 0.4 × 0.5 × 0.1 m left.
     a = _Analysis(p_WB=np.array([1.0, 0.4, 0.64]), **swinging)
     d, _ = _Run(FootPlacementReflex(config, 200.0, y0=0.3), a, k_vector=k)
-    np.testing.assert_allclose(d[[0, 3], 1], 0.2 * 0.1, rtol=1e-9)
+    np.testing.assert_allclose(d[[0, 3], 1], 0.4 * 0.5 * 0.1, rtol=1e-9)
     np.testing.assert_allclose(d[[1, 2]], 0.0)
+    # At the fade speed the heading loop holds the line alone.
+    d, _ = _Run(FootPlacementReflex(config, 200.0, y0=0.3), a,
+                k_vector=np.array([0.4, 0.4, 0.4, 0.0]))
+    np.testing.assert_allclose(d, 0.0, atol=1e-12)
     # Far right of it: capped.
     a = _Analysis(p_WB=np.array([1.0, -2.0, 0.64]), **swinging)
     d, _ = _Run(FootPlacementReflex(config, 200.0, y0=0.3), a, k_vector=k)

@@ -11,9 +11,12 @@ moved, while it swings (and before ``freeze_fraction`` of the swing), to
 
 (heading frame, converted to B; deadbands ignore the small errors of normal
 walking), capped at ``max_step_m``. A line-holding step (``line_gain``)
-adds line_gain × (y - y0) sideways in W, capped at ``max_line_step_m``:
-a steady sideways crab too slow for the deadband (a slow pace's) then
-meets feet placed on its side, which push the body back to its line. The offset is held through the stance
+adds line_gain × (1 - v_stride / ``line_fade_speed_mps``)⁺ × (y - y0)
+sideways in W, capped at ``max_line_step_m``: a steady sideways crab too
+slow for the deadband (a slow pace's) then meets feet placed on its side,
+which push the body back to its line. It fades out with speed because the
+heading loop's yaw moves the body sideways at v sin ψ, which holds the
+line well at speed and hardly at all at 0.2 m/s. The offset is held through the stance
 that follows, where the foot is planted, and decays there once the error is
 gone. Any leg, at any phase of the gait, steps when it next swings; in a
 trot a diagonal pair steps together.
@@ -86,8 +89,10 @@ class FootPlacementReflex(FootOffsetModule):
                          [math.sin(yaw), math.cos(yaw), 0.0],
                          [0.0, 0.0, 1.0]])
         offset_W = R_WH @ offset_H
-        if c.line_gain > 0.0:
-            offset_W[1] += np.clip(c.line_gain * (analysis.p_WB[1] - self._y0),
+        gain = c.line_gain * max(0.0, 1.0 - stride_mps /
+                                 c.line_fade_speed_mps)
+        if gain > 0.0:
+            offset_W[1] += np.clip(gain * (analysis.p_WB[1] - self._y0),
                                    -c.max_line_step_m, c.max_line_step_m)
         offset_B = analysis.R_WB.T @ offset_W
         offset_B[2] = 0.0

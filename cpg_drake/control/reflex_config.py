@@ -275,6 +275,10 @@ class FootPlacementConfig:
         unit="", ge=0)
     max_line_step_m: float = Field(0.05, "largest line-holding step",
                                    ge=0)
+    line_fade_speed_mps: float = Field(
+        0.6, "stride speed from which the heading loop holds the line "
+        "alone: the line gain fades linearly from full at 0 to none here",
+        gt=0)
     stance_yield_m: float = Field(
         0.0, "sideways capture offset beyond which the planted feet "
         "yield sideways (their offset follows the foot), so that a pushed "

@@ -98,9 +98,15 @@ _BEYOND_PAPER = LoadPreset("next")
 # The pace does not pitch by design, so it keeps the default controller's
 # push responses, which next.yaml holds back for the flight gaits (2000 N
 # side pushes at 0.7 m/s, tuning split: 6/6 with them, 1/6 without).
+# A slow pace crabs sideways faster than the heading loop's yaw can take
+# back (v sin ψ), so it holds its line with sideways steps too (20 s at
+# 0.22 / 0.3 / 0.4 m/s, drift per 10 m: 1.30 / 1.00 / - without, 0.48 /
+# 0.34 / 0.26 with; a 7 cm cap rolls the body 14°, 10 cm 17-19°).
 _PACE = {**_BEYOND_PAPER, "cpg": {"step_height_m": 0.10},
          "reflexes": {**_BEYOND_PAPER["reflexes"],
-                      "foot_placement": {"enabled": True},
+                      "foot_placement": {"enabled": True, "line_gain": 1.0,
+                                         "max_line_step_m": 0.05,
+                                         "line_fade_speed_mps": 0.6},
                       "contact_phase": {"enabled": True}}}
 
 # A short trot period keeps the open-loop trot from toppling about its
