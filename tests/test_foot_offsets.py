@@ -408,3 +408,15 @@ def test_compliance_swing_only_keeps_mid_stance_feet_stiff():
     d, _ = _Run(FootCompliance(config, 200.0), a, seconds=0.05)
     assert d[0, 2] > 0 and d[1, 2] > 0
     np.testing.assert_allclose(d[2:], 0.0)
+
+
+def test_compliance_keeps_every_foot_stiff_while_the_body_is_pushed():
+    config = ComplianceConfig(enabled=True, stiff_above_side_speed_mps=0.6)
+    f_B = np.tile([0.0, 0.0, 3000.0], (4, 1))
+    module = FootCompliance(config, 200.0)
+    pushed = _Analysis(f_B=f_B, v_H=np.array([1.0, -0.7, 0.0]))
+    d, _ = _Run(module, pushed, seconds=0.05)
+    np.testing.assert_allclose(d, 0.0)
+    walking = _Analysis(f_B=f_B, v_H=np.array([1.0, -0.3, 0.0]))
+    d, _ = _Run(module, walking, seconds=0.05)
+    assert np.all(d[:, 2] > 0)

@@ -15,7 +15,9 @@ the foot in B and f_lim its force limits,
 with |ḋ| and |d| capped. Under its limits the foot follows its pattern;
 above them it moves along the force (up when pushed up, back when pushed
 back), so the force it bears stays near the limit. ``swing_only`` keeps
-stance feet stiff after their touchdown window.
+stance feet stiff after their touchdown window, and
+``stiff_above_side_speed_mps`` every foot while the body moves sideways
+that fast (a push, whose catch needs legs that bear 2-2.6 kN).
 """
 
 import numpy as np
@@ -57,8 +59,11 @@ class FootCompliance(FootOffsetModule):
     def Acting(self, analysis) -> np.ndarray:
         """Feet allowed to yield now, (4,) bool."""
         c = self._config
+        n = len(analysis.in_swing)
+        if 0.0 < c.stiff_above_side_speed_mps <= abs(analysis.v_H[1]):
+            return np.zeros(n, dtype=bool)
         if not c.swing_only:
-            return np.ones(len(analysis.in_swing), dtype=bool)
+            return np.ones(n, dtype=bool)
         return analysis.in_swing | (analysis.stance_fraction <
                                     c.touchdown_fraction)
 

@@ -349,6 +349,9 @@ class ComplianceConfig:
     touchdown_fraction: float = Field(0.25, "share of the stance that "
                                       "counts as touchdown", unit="", ge=0,
                                       le=1)
+    stiff_above_side_speed_mps: float = Field(
+        0.0, "sideways body speed from which every foot stays stiff, so a "
+        "pushed body's catching legs bear the catch (0: never)", ge=0)
 
     def Validate(self, prefix: str = "reflexes.compliance") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
