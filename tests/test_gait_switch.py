@@ -13,12 +13,13 @@ from pydrake.systems.primitives import ConstantVectorSource
 from cpg_drake.control.commands import CommandEvent, CommandSource, GaitIndex
 from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              MakeCpgParams, PhaseChecksFrom)
-from cpg_drake.control.gait_switch import (CommonPhase, PhaseShifts,
-                                           SwitchCost, SwitchNow,
-                                           SwitchPhases, SwitchWait, Wrap)
+from cpg_drake.control.gait_switch import (PhaseShifts, SwitchCost,
+                                           SwitchNow, SwitchPhases,
+                                           SwitchWait)
 from cpg_drake.control.supervisor import HoldForGaitBlend
 from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.cpg.kernel import BlendFields, TargetsLayout
+from cpg_drake.cpg.phase_coupling import GaitPhase, WrapCycles
 from cpg_drake.robot.klibrary import LoadKLibrary
 
 TROT = GAITS["trot"].phase_offsets
@@ -32,7 +33,7 @@ def _Pair(a, b, blend_s=0.4):
 
 
 def test_shifts_are_the_shortest_way_round_the_cycle():
-    np.testing.assert_allclose(Wrap([0.5, -0.5, 0.75, 1.25]),
+    np.testing.assert_allclose(WrapCycles([0.5, -0.5, 0.75, 1.25]),
                                [-0.5, -0.5, -0.25, 0.25])
     np.testing.assert_allclose(PhaseShifts(TROT, GAITS["pace"].phase_offsets),
                                [0.0, 0.0, -0.5, -0.5])
@@ -41,11 +42,11 @@ def test_shifts_are_the_shortest_way_round_the_cycle():
 
 
 def test_the_common_phase_is_each_legs_phase_less_its_offset():
-    assert CommonPhase(np.mod(np.add(TROT, 0.3), 1.0), TROT) == \
+    assert GaitPhase(np.mod(np.add(TROT, 0.3), 1.0), TROT) == \
         pytest.approx(0.3)
     # Round the cycle: legs just either side of phase 0.
     phase = np.mod(np.add(TROT, [0.98, 0.02, 0.02, 0.98]), 1.0)
-    assert abs(Wrap(CommonPhase(phase, TROT))) < 1e-12
+    assert abs(WrapCycles(GaitPhase(phase, TROT))) < 1e-12
 
 
 def test_trot_to_pronk_starts_with_both_shifting_legs_mid_swing_mid_blend():

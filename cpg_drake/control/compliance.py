@@ -22,8 +22,7 @@ that fast (a push, whose catch needs legs that bear 2-2.6 kN).
 
 import numpy as np
 
-from cpg_drake.control.foot_offsets import FootOffsetModule
-from cpg_drake.control.reflex_config import ComplianceConfig
+from cpg_drake.control.foot_offsets import FootOffsetModule, RateLimited
 
 
 def ForceExcess(f_B: np.ndarray, vertical_limit: float,
@@ -53,9 +52,6 @@ class FootCompliance(FootOffsetModule):
         - foot_offsets
     """
 
-    def __init__(self, config: ComplianceConfig, rate_hz: float):
-        super().__init__(config, rate_hz)
-
     def Acting(self, analysis) -> np.ndarray:
         """Feet allowed to yield now, (4,) bool."""
         c = self._config
@@ -72,10 +68,8 @@ class FootCompliance(FootOffsetModule):
         e = ForceExcess(analysis.f_B, c.vertical_limit_N,
                         c.horizontal_limit_N)
         yielding = self.Acting(analysis) & np.any(e > 0.0, axis=1)
-        rate = e / c.damping_Ns_per_m
-        speed = np.linalg.norm(rate, axis=1, keepdims=True)
-        rate *= np.minimum(1.0, c.max_rate_mps / np.maximum(speed, 1e-12))
-        moved = previous + rate * dt
+        moved = RateLimited(previous, previous + e / c.damping_Ns_per_m * dt,
+                            c.max_rate_mps, dt)
         size = np.linalg.norm(moved, axis=1, keepdims=True)
         moved *= np.minimum(1.0, c.max_offset_m / np.maximum(size, 1e-12))
         released = previous * np.exp(-dt / c.release_s)

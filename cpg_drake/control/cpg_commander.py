@@ -37,13 +37,13 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from cpg_drake.control.commands import GAIT_NAMES, GaitIndex, GaitName
-from cpg_drake.control.gait_switch import (CommonPhase, SwitchNow,
-                                           SwitchPhases)
+from cpg_drake.control.gait_switch import SwitchNow, SwitchPhases
 from cpg_drake.cpg.gaits import GAITS, GetGait
 from cpg_drake.cpg.hopf import HopfParams, ReflexRate
 from cpg_drake.cpg.params import (CpgParams, MakeTargets, NeuronSigns,
                                   PackNetwork, Retarget, StackedCoefficients,
                                   WithSigns)
+from cpg_drake.cpg.phase_coupling import GaitPhase
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 from cpg_drake.robot.klibrary import GAIT_MOTIONS, KLibrary, LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES
@@ -519,7 +519,7 @@ class CpgCommander(LeafSystem):
         if new_gait not in self._libraries:
             return command, switch   # Step names the missing gait
         phase = phase() if callable(phase) else phase
-        common = CommonPhase(phase, GetGait(old_gait).phase_offsets)
+        common = GaitPhase(phase, GetGait(old_gait).phase_offsets)
         if SwitchNow(t, switch[1], common, switch[2],
                      self._switch_phases[(old_gait, new_gait)],
                      self._libraries[old_gait].period,

@@ -17,7 +17,7 @@ allow, weighted by how far each must shift:
     J(φ) = Σ_i |Δ_i| · dist(φ + f_old,i + A + Δ_i / 2, m),
 
 with φ the gait's common phase at the start of the blend (each leg's phase
-minus its old offset, ``CommonPhase``), A the common phase's advance over
+minus its old offset, ``GaitPhase``), A the common phase's advance over
 the first half of the blend (the period blends with the same smoothstep:
 A = D/2 · ((1 - 3/16) / T_old + (3/16) / T_new)), Δ_i / 2 the offset each
 leg has taken on by then, m = (1 + β_mid) / 2 the middle of the swing of
@@ -39,6 +39,8 @@ import typing
 
 import numpy as np
 
+from cpg_drake.cpg.phase_coupling import WrapCycles
+
 # ∫ smoothstep over the first half of a blend, as a fraction of it: the
 # share of the new period in the common phase's advance until mid-blend.
 _HALF_BLEND_NEW_SHARE = 3.0 / 16.0
@@ -47,24 +49,11 @@ _HALF_BLEND_NEW_SHARE = 3.0 / 16.0
 _COST_TOLERANCE = 1e-9
 
 
-def Wrap(x):
-    """x round the cycle into [-1/2, 1/2)."""
-    return np.mod(np.asarray(x, dtype=float) + 0.5, 1.0) - 0.5
-
-
 def PhaseShifts(old_offsets, new_offsets) -> np.ndarray:
     """Δ_i: the offset change each leg makes in a gait blend, the shortest
     way round the cycle (as ``Retarget``), fractions of a cycle."""
-    return Wrap(np.asarray(new_offsets, float) - np.asarray(old_offsets,
+    return WrapCycles(np.asarray(new_offsets, float) - np.asarray(old_offsets,
                                                               float))
-
-
-def CommonPhase(phase, offsets) -> float:
-    """The gait's common phase in [0, 1): the circular mean of each leg's
-    phase (fraction of a cycle) minus its offset."""
-    a = 2.0 * np.pi * (np.asarray(phase, float) - np.asarray(offsets, float))
-    return float(np.mod(np.arctan2(np.sin(a).sum(), np.cos(a).sum()) /
-                        (2.0 * np.pi), 1.0))
 
 
 def _MidBlendOffsets(old_offsets, new_offsets, old_duty, new_duty,
@@ -85,7 +74,7 @@ def SwitchCost(common_phase: float, old_offsets, new_offsets,
     """J of a blend started at ``common_phase`` (see the module)."""
     shifts, lag = _MidBlendOffsets(old_offsets, new_offsets, old_duty,
                                    new_duty, old_period, new_period, blend_s)
-    return float(np.sum(np.abs(shifts) * np.abs(Wrap(common_phase + lag))))
+    return float(np.sum(np.abs(shifts) * np.abs(WrapCycles(common_phase + lag))))
 
 
 def SwitchPhases(old_offsets, new_offsets, old_duty: float,
@@ -99,11 +88,11 @@ def SwitchPhases(old_offsets, new_offsets, old_duty: float,
     if not np.any(moving):
         return np.zeros(0)
     candidates = np.mod(-lag, 1.0)[moving]
-    costs = np.sum(np.abs(shifts) * np.abs(Wrap(candidates[:, None] + lag)),
+    costs = np.sum(np.abs(shifts) * np.abs(WrapCycles(candidates[:, None] + lag)),
                    axis=1)
     # J's largest values are where some shifting leg is mid-stance.
     worst = np.mod(0.5 - lag, 1.0)[moving]
-    highest = np.sum(np.abs(shifts) * np.abs(Wrap(worst[:, None] + lag)),
+    highest = np.sum(np.abs(shifts) * np.abs(WrapCycles(worst[:, None] + lag)),
                      axis=1).max()
     if highest - costs.min() <= _COST_TOLERANCE:
         return np.zeros(0)   # every moment is as good: no wait
@@ -139,7 +128,7 @@ def SwitchNow(t: float, commanded_at: float, common_phase: float,
     phases = np.asarray(switch_phases, float)
     advance = float(np.mod(common_phase - previous_phase, 1.0))
     if np.isnan(previous_phase) or advance > 0.5:   # first look, or back
-        near = np.abs(Wrap(phases - common_phase))
+        near = np.abs(WrapCycles(phases - common_phase))
         return bool(near.min() <= half + 1e-12)
     # (previous + half, phase + half], going forward round the cycle.
     ahead = np.mod(phases - (previous_phase + half), 1.0)

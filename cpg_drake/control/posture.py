@@ -35,18 +35,10 @@ from cpg_drake.control.commands import GaitName
 from cpg_drake.control.foot_offsets import FootOffsetModule
 from cpg_drake.control.reflex_config import PostureConfig
 from cpg_drake.cpg.gaits import GetGait
-from cpg_drake.cpg.phase_coupling import TWO_PI, CommonPhase
+from cpg_drake.cpg.phase_coupling import GaitPhase
 from cpg_drake.robot.leg_motion import LegMotionDesign
 
 _DEFAULT_HIP_HEIGHT = LegMotionDesign().hip_height_m
-
-
-def GaitPhase(leg_phases, phase_offsets) -> float:
-    """The gait's phase τ in [0, 1) from the legs' phases (leg i is at its
-    own phase τ + φ_i): the circular mean over the legs."""
-    relative = TWO_PI * (np.asarray(leg_phases, dtype=float) -
-                         np.asarray(phase_offsets, dtype=float))
-    return (float(CommonPhase(relative)) / TWO_PI) % 1.0
 
 
 class StancePostureController(FootOffsetModule):

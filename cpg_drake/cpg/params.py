@@ -26,6 +26,7 @@ from cpg_drake.cpg import kernel
 from cpg_drake.cpg.fourier import FourierSeries
 from cpg_drake.cpg.gaits import NUM_LEGS
 from cpg_drake.cpg.network import RecurrentNetwork
+from cpg_drake.cpg.phase_coupling import WrapCycles
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,7 +191,7 @@ def Retarget(targets: np.ndarray, t: float, duration: float,
                                  f"numbers, got {new.size}")
             if block is layout.offsets and not SameValues(new, end):
                 current, _, _ = kernel.BlendAt(targets, block, t)
-                new = current + (np.mod(new - current + 0.5, 1.0) - 0.5)
+                new = current + WrapCycles(new - current)
         if new is None or SameValues(new, end):
             blocks.append(kernel.BlendFields(targets, block))
             continue

@@ -27,6 +27,11 @@ def WrapPi(a):
     return (np.asarray(a) + math.pi) % TWO_PI - math.pi
 
 
+def WrapCycles(x):
+    """Phases in cycles wrapped to [-1/2, 1/2): the shortest way round."""
+    return np.mod(np.asarray(x, dtype=float) + 0.5, 1.0) - 0.5
+
+
 def CommonPhase(relative_rad):
     """The gait's common phase (rad): the circular mean over the legs
     (axis 0) of their phases relative to the gait, ψ_i - 2π f_i; (4,) or
@@ -36,6 +41,14 @@ def CommonPhase(relative_rad):
         return math.atan2(float(np.mean(np.sin(r))),
                           float(np.mean(np.cos(r))))
     return np.arctan2(np.mean(np.sin(r), axis=0), np.mean(np.cos(r), axis=0))
+
+
+def GaitPhase(leg_phases, phase_offsets) -> float:
+    """The gait's phase τ in [0, 1) from the legs' phases in cycles (leg i
+    is at its own phase τ + φ_i): ``CommonPhase`` in cycles."""
+    relative = TWO_PI * (np.asarray(leg_phases, dtype=float) -
+                         np.asarray(phase_offsets, dtype=float))
+    return (float(CommonPhase(relative)) / TWO_PI) % 1.0
 
 
 def PhaseCoupling(phases_rad, offsets, gain: float) -> np.ndarray:
