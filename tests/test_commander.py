@@ -16,7 +16,7 @@ from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              LibraryCoefficients,
                                              MakeCpgParams)
 from cpg_drake.control.supervisor import (GaitChange, HeadingConfig,
-                                          SpeedBoost, SpeedControlConfig,
+                                          HeadingError, SpeedBoost, SpeedControlConfig,
                                           WalkingSupervisor)
 from cpg_drake.cpg.kernel import BlendEnd, BlendFields, TargetsLayout
 from cpg_drake.cpg.params import TargetEnds
@@ -88,6 +88,19 @@ def test_a_heading_error_turns_the_strides_the_right_way():
         pytest.approx(-c.max_speed_difference_mps)
 
 
+def test_below_its_reference_speed_the_line_gain_grows_as_ref_over_v():
+    c = HeadingConfig(line_speed_ref_mps=0.6)
+    y = 0.1      # 0.1 m left of the line, facing along it
+    for v, scale in ((0.2, 3.0), (0.3, 2.0), (0.6, 1.0), (1.0, 1.0)):
+        assert HeadingError(c, 0.0, y, 0.0, v) == pytest.approx(
+            -scale * c.line_gain_per_m * y)
+    # Off: the same at every speed; and never past max_heading_deg.
+    assert HeadingError(HeadingConfig(), 0.0, y, 0.0, 0.2) == \
+        pytest.approx(-HeadingConfig().line_gain_per_m * y)
+    assert HeadingError(c, 0.0, 5.0, 0.0, 0.2) == \
+        pytest.approx(-math.radians(c.max_heading_deg))
+
+
 def test_the_supervisor_waits_for_the_start_up_ramp():
     assert np.all(_Supervisor([0, 0, 0.6, 0, 0, 0.1], start_s=0.5,
                               until=0.45) == 0.0)
@@ -117,6 +130,16 @@ def test_speed_control_boosts_a_slow_robot_up_to_its_cap():
                            speed=slow, heading=HeadingConfig(enabled=False),
                            until=3.0)
     assert -0.2 < boost < 0
+    # Its integral winds down no further than the slow-down cap asks
+    # (a loop that only adds speed may run it down to -max_boost / ki).
+    filters = np.zeros(4)
+    for k in range(100):
+        _, filters = SpeedBoost(slow, filters, 0.1 * k, 1.4, 1.0)
+    assert filters[0] == pytest.approx(-0.2 / slow.ki_per_s)
+    filters = np.zeros(4)
+    for k in range(100):
+        _, filters = SpeedBoost(speed, filters, 0.1 * k, 1.4, 1.0)
+    assert filters[0] == pytest.approx(-speed.max_boost_mps / speed.ki_per_s)
 
 
 def test_gait_change_holds_from_the_command_to_the_end_of_its_blend():
@@ -134,12 +157,14 @@ def test_gait_change_holds_from_the_command_to_the_end_of_its_blend():
     assert holding and not GaitChange(state, walk, 2.1, 0.0)[0]
 
 
-def test_the_speed_integral_is_zero_through_a_gait_blend():
+@pytest.mark.parametrize("mode", ["zero", "hold"])
+def test_the_speed_integral_is_zero_or_held_through_a_gait_blend(mode):
     """The supervisor alone, walking 0.3 m/s slow; the gait changes at
-    t = 1 s (a tick), blend 0.35 s: the integral is zero at the ticks
-    1.0-1.3 s and after them the PI update of SpeedBoost from zero (the
-    closed form, tick by tick)."""
-    speed = SpeedControlConfig(filter_s=0.0)
+    t = 1 s (a tick), blend 0.35 s: the integral is zero (``zero``) or
+    its value before the command (``hold``) at the ticks 1.0-1.3 s, and
+    after them the PI update of SpeedBoost from there (the closed form,
+    tick by tick)."""
+    speed = SpeedControlConfig(filter_s=0.0, gait_change_integral=mode)
     sup = WalkingSupervisor(HeadingConfig(enabled=False), speed,
                             {"trot": TROT.speed_range,
                              "walk": LoadKLibrary("walk").speed_range},
@@ -156,15 +181,16 @@ def test_the_speed_integral_is_zero_through_a_gait_blend():
     # Nine ticks of 0.3 m/s error (the first has no dt).
     assert filters.GetAtIndex(0) == pytest.approx(0.3 * 0.8)
     command.FixValue(context, np.array([GaitIndex("walk"), 0.5]))
+    held = 0.0 if mode == "zero" else 0.3 * 0.8
     for t in (1.0, 1.1, 1.2, 1.3):
         simulator.AdvanceTo(t + 0.05)
-        assert filters.GetAtIndex(0) == 0.0, t
+        assert filters.GetAtIndex(0) == pytest.approx(held), t
     expected = np.array(filters.get_value())
     for t in (1.4, 1.5):
         simulator.AdvanceTo(t + 0.05)
         _, expected = SpeedBoost(speed, expected, t, 0.2, 0.5)
     np.testing.assert_allclose(filters.get_value(), expected)
-    assert filters.GetAtIndex(0) == pytest.approx(0.3 * 0.2)
+    assert filters.GetAtIndex(0) == pytest.approx(held + 0.3 * 0.2)
 
 
 # --- CpgCommander ------------------------------------------------------------

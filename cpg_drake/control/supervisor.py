@@ -7,7 +7,9 @@ from the sensor group and the commanded speed, and outputs a stride
 adjustment for the ``CpgCommander``:
 
 * a speed difference between the sides (heading): ψ_d = clip(-k_y (y - y0),
-  ±ψ_max), ω = k_ψ (ψ_d - ψ), Δv = ω w;
+  ±ψ_max), ω = k_ψ (ψ_d - ψ), Δv = ω w; optionally k_y grows as v_ref / v
+  below ``line_speed_ref_mps`` (the heading moves the body sideways at
+  v sin ψ, so a slow gait otherwise returns to its line slowly);
 * a stroke speed above the commanded one (speed): on rough ground the feet
   slip and the body walks slower than its stride; a PI loop on the measured
   forward speed adds up to ``max_boost_mps``.
@@ -53,6 +55,11 @@ class HeadingConfig:
                                    "walking line", gt=0)
     max_heading_deg: float = Field(10.0, "largest heading asked to return "
                                    "to the line", gt=0)
+    line_speed_ref_mps: float = Field(
+        0.0, "below this commanded speed the line gain grows as "
+        "ref / v, so that the heading's sideways speed v sin ψ takes the "
+        "body back to its line as fast as at ref (0: the gain is the same "
+        "at every speed)", ge=0)
     max_speed_difference_mps: float = Field(0.4, "largest right-minus-left "
                                             "stride speed difference", gt=0)
     foot_spacing_m: float = Field(0.44, "w: lateral distance between the "
@@ -99,6 +106,12 @@ class SpeedControlConfig:
                                     "the command while the robot runs "
                                     "faster than commanded (0: the loop "
                                     "only adds speed)", ge=0)
+    gait_change_integral: str = Field(
+        "zero", "the integral from a gait command to the end of its "
+        "blend: zero (held at zero: a loop that only adds speed has run "
+        "its integral down while the old gait ran fast) or hold (kept at "
+        "its value: with a slow-down it is the stride correction the "
+        "gaits share)", choices=("zero", "hold"))
     max_heading_error_deg: float = Field(15.0, "no boost while the "
                                          "heading error is larger (the "
                                          "robot is not facing where it "
@@ -115,22 +128,34 @@ DIFFERENCE_CHANGE_MPS = 1e-3
 BOOST_CHANGE_MPS = 5e-3
 
 
+def LineGain(config: HeadingConfig, speed: float) -> float:
+    """k_y at the commanded speed (rad per m off the line): grown as
+    ref / v below ``line_speed_ref_mps``."""
+    c = config
+    if c.line_speed_ref_mps <= 0.0:
+        return c.line_gain_per_m
+    return c.line_gain_per_m * max(1.0, c.line_speed_ref_mps /
+                                   max(abs(speed), 1e-3))
+
+
 def HeadingError(config: HeadingConfig, y0: float, y: float,
-                 yaw: float) -> float:
-    """The heading asked for (toward the line y = y0) less the yaw (rad,
-    wrapped)."""
+                 yaw: float, speed: float = 0.0) -> float:
+    """The heading asked for (toward the line y = y0, at the commanded
+    ``speed``) less the yaw (rad, wrapped)."""
     c = config
     limit = math.radians(c.max_heading_deg)
-    desired = float(np.clip(-c.line_gain_per_m * (y - y0), -limit, limit))
+    desired = float(np.clip(-LineGain(c, speed) * (y - y0), -limit, limit))
     return (desired - yaw + math.pi) % (2 * math.pi) - math.pi
 
 
 def SpeedDifference(config: HeadingConfig, y0: float, y: float,
-                    yaw: float, yaw_rate: float = 0.0) -> float:
+                    yaw: float, yaw_rate: float = 0.0,
+                    speed: float = 0.0) -> float:
     """Right-minus-left leg speed (m/s) for the lateral offset y from the
-    line y = y0, the heading yaw (rad) and the yaw rate (rad/s)."""
+    line y = y0, the heading yaw (rad), the yaw rate (rad/s) and the
+    commanded speed (m/s)."""
     c = config
-    error = HeadingError(c, y0, y, yaw)
+    error = HeadingError(c, y0, y, yaw, speed)
     omega = c.heading_gain_per_s * error - c.yaw_rate_gain_s * \
         c.heading_gain_per_s * yaw_rate
     return float(np.clip(omega * c.foot_spacing_m,
@@ -164,10 +189,11 @@ def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
     error = commanded - estimate
     integral += error * dt
     # Anti-windup: the integral alone never asks for more than the caps.
+    # (A loop that only adds speed keeps its measured behaviour: its
+    # integral may run down to -max_boost / ki while the robot runs fast.)
     ki = max(c.ki_per_s, 1e-9)
-    integral = float(np.clip(integral, -max(c.max_boost_mps,
-                                            c.max_slowdown_mps) / ki,
-                             c.max_boost_mps / ki))
+    floor = c.max_slowdown_mps if c.max_slowdown_mps > 0 else c.max_boost_mps
+    integral = float(np.clip(integral, -floor / ki, c.max_boost_mps / ki))
     lowest = -min(c.max_slowdown_mps, max(commanded, 0.0))
     boost = float(np.clip(c.kp * error + c.ki_per_s * integral, lowest,
                           c.max_boost_mps))
@@ -288,9 +314,10 @@ class WalkingSupervisor(LeafSystem):
         gait, commanded = GaitName(command[0]), float(command[1])
         boost, difference = adjustment
         yaw, yaw_rate = float(pose[5]), float(velocity[5])
-        error = HeadingError(self._heading, self._y0, float(pose[1]), yaw)
+        error = HeadingError(self._heading, self._y0, float(pose[1]), yaw,
+                             commanded)
         dv = (SpeedDifference(self._heading, self._y0, float(pose[1]), yaw,
-                              yaw_rate)
+                              yaw_rate, commanded)
               if self._heading.enabled else 0.0)
         # The stored adjustment includes the last tick's heading slow-down:
         # without the speed loop, keep only its boost part.
@@ -322,16 +349,18 @@ class WalkingSupervisor(LeafSystem):
         if self._gait_blend_port.HasValue(context):
             holding, command = HoldForGaitBlend(
                 holding, command, self._gait_blend_port.Eval(context), t)
+        held = float(filters[0]) if self._speed.gait_change_integral == \
+            "hold" else 0.0
         if holding:
             filters = np.array(filters)
-            filters[0] = 0.0
+            filters[0] = held
         adjustment, filters = self.Adjustment(
             t, self._pose_port.Eval(context),
             self._velocity_port.Eval(context), command,
             context.get_discrete_state(self._adjustment).get_value(),
             filters)
         if holding:
-            filters[0] = 0.0
+            filters[0] = held
         state.get_mutable_discrete_state(self._gait_change).SetFromVector(
             gait_change)
         state.get_mutable_discrete_state(self._adjustment).SetFromVector(

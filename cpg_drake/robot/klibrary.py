@@ -101,8 +101,11 @@ _BEYOND_PAPER = LoadPreset("next")
 # A slow pace crabs sideways faster than the heading loop's yaw can take
 # back (v sin ψ), so it holds its line with sideways steps too (20 s at
 # 0.22 / 0.3 / 0.4 m/s, drift per 10 m: 1.30 / 1.00 / - without, 0.48 /
-# 0.34 / 0.26 with; a 7 cm cap rolls the body 14°, 10 cm 17-19°).
+# 0.34 / 0.26 with; a 7 cm cap rolls the body 14°, 10 cm 17-19°), and
+# its heading loop asks more heading per m off the line below 0.6 m/s
+# (0.33 / 0.27 / 0.20 with both).
 _PACE = {**_BEYOND_PAPER, "cpg": {"step_height_m": 0.10},
+         "heading": {**_BEYOND_PAPER["heading"], "line_speed_ref_mps": 0.6},
          "reflexes": {**_BEYOND_PAPER["reflexes"],
                       "foot_placement": {"enabled": True, "line_gain": 1.0,
                                          "max_line_step_m": 0.05,
