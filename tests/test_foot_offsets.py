@@ -217,6 +217,45 @@ def test_stumble_lifts_a_blocked_swinging_foot_for_the_rest_of_the_swing():
     assert abs(d[0, 2]) < 1e-3
 
 
+def test_with_clearance_a_foot_still_pushing_off_is_not_blocked():
+    config = StumbleConfig(enabled=True, max_rate_mps=100.0,
+                           require_clearance=True)
+    # LF just lifted in its pattern and still loaded, mostly horizontally:
+    # a push-off, not an obstacle.
+    f_B = np.zeros((4, 3))
+    f_B[0] = [300.0, 0.0, 200.0]
+    swing = np.array([True, False, False, False])
+    a = _Analysis(f_B=f_B, in_swing=swing,
+                  phase=np.array([0.7, 0.1, 0.1, 0.1]))
+    module = StumbleCorrection(config, 200.0)
+    context = module.CreateDefaultContext()
+    port = module.GetInputPort("state_analysis")
+    port.FixValue(context, AbstractValue.Make(a))
+    simulator = Simulator(module, context)
+    simulator.AdvanceTo(0.05)
+    out = module.GetOutputPort("foot_offsets")
+    np.testing.assert_allclose(out.Eval(context)[:12], 0.0)
+    # Free, then a bar's face: blocked.
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=np.zeros((4, 3)))))
+    simulator.AdvanceTo(0.06)
+    blocked = np.zeros((4, 3))
+    blocked[0] = [-300.0, 0.0, 50.0]
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=blocked)))
+    simulator.AdvanceTo(0.12)
+    d = out.Eval(context)[:12].reshape(4, 3)
+    np.testing.assert_allclose(d[0], [-config.pull_back_m, 0.0,
+                                      config.lift_m])
+    # The next swing starts loaded again: not blocked until free.
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=np.zeros((4, 3)), in_swing=np.zeros(4, bool))))
+    simulator.AdvanceTo(0.5)
+    port.FixValue(context, AbstractValue.Make(a))
+    simulator.AdvanceTo(0.55)
+    assert np.all(np.abs(out.Eval(context)[:12]) < 1e-3)
+
+
 def test_offsets_become_the_neurons_reflex_input_exactly():
     """r = J⁻¹ (ḋ + λ d): with the CPG's first-order neuron response
     Δθ̇ = -λ Δθ + r, the joint offset follows J⁻¹ d."""

@@ -314,6 +314,10 @@ class StumbleConfig:
     ignore_first_fraction: float = Field(0.05, "first share of the swing "
                                          "not checked (lift-off)", unit="",
                                          ge=0, lt=1)
+    require_clearance: bool = Field(
+        False, "count a force as an obstacle only once the foot has been "
+        "free (under force_threshold_N) in this swing: a foot still "
+        "pushing off from its stance is not blocked")
 
     def Validate(self, prefix: str = "reflexes.stumble") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""

@@ -9,6 +9,11 @@ the speed of) the contact force for ``hold_s`` and only in mid-swing; a foot
 caught at the end of its swing is then held against the bar's face by the
 stiff joint servos and brakes under the body. This module keeps the foot
 up until it lands.
+
+With ``require_clearance`` a force counts only once the foot has been free
+in its swing. A flight gait's foot lifts in its pattern while it still
+pushes off (300-800 N, mostly horizontal under a pitched body), which
+without it reads as an obstacle at every lift-off.
 """
 
 import numpy as np
@@ -36,22 +41,41 @@ class StumbleCorrection(FootOffsetModule):
         super().__init__(config, rate_hz)
         # 1 for a leg whose current swing has met an obstacle.
         self._latch = self.DeclareDiscreteState(BasicVector(np.zeros(4)))
+        # Per leg: in swing at the last tick, then free in this swing.
+        self._clearance = self.DeclareDiscreteState(BasicVector(np.zeros(8)))
 
-    def Blocked(self, analysis) -> np.ndarray:
-        """Swinging feet that meet an obstacle now, (4,) bool."""
+    def Cleared(self, analysis, clearance) -> np.ndarray:
+        """The clearance state (8,) after one tick: [in swing, free since
+        this swing began]."""
+        was_swinging, free = clearance[:4] > 0, clearance[4:] > 0
+        free_now = (np.linalg.norm(analysis.f_B, axis=1) <=
+                    self._config.force_threshold_N)
+        free = analysis.in_swing & ((free & was_swinging) | free_now)
+        return np.concatenate([analysis.in_swing, free]).astype(float)
+
+    def Blocked(self, analysis, clearance=None) -> np.ndarray:
+        """Swinging feet that meet an obstacle now, (4,) bool (with
+        ``require_clearance``, only feet free since their swing began, by
+        the last tick's ``clearance`` state)."""
         c = self._config
         f = analysis.f_B
         horizontal = np.hypot(f[:, 0], f[:, 1])
         vertical = np.abs(f[:, 2])
-        return (analysis.in_swing &
-                (analysis.swing_fraction >= c.ignore_first_fraction) &
-                (np.linalg.norm(f, axis=1) > c.force_threshold_N) &
-                (horizontal > c.min_horizontal_ratio * vertical))
+        blocked = (analysis.in_swing &
+                   (analysis.swing_fraction >= c.ignore_first_fraction) &
+                   (np.linalg.norm(f, axis=1) > c.force_threshold_N) &
+                   (horizontal > c.min_horizontal_ratio * vertical))
+        if c.require_clearance:
+            free = (np.zeros(4, bool) if clearance is None else
+                    (clearance[:4] > 0) & (clearance[4:] > 0))
+            blocked &= free
+        return blocked
 
-    def Step(self, analysis, previous, latched, dt):
+    def Step(self, analysis, previous, latched, dt, clearance=None):
         """(offsets (4, 3), latched (4,)) after one tick."""
         c = self._config
-        active = analysis.in_swing & (self.Blocked(analysis) | (latched > 0))
+        active = analysis.in_swing & (self.Blocked(analysis, clearance) |
+                                      (latched > 0))
         target = np.array([-c.pull_back_m, 0.0, c.lift_m])
         moved = RateLimited(previous, np.tile(target, (4, 1)),
                             c.max_rate_mps, dt)
@@ -61,7 +85,8 @@ class StumbleCorrection(FootOffsetModule):
 
     def Offsets(self, analysis, previous, dt, context):
         latched = context.get_discrete_state(self._latch).get_value()
-        return self.Step(analysis, previous, latched, dt)[0]
+        clearance = context.get_discrete_state(self._clearance).get_value()
+        return self.Step(analysis, previous, latched, dt, clearance)[0]
 
     def _Update(self, context, discrete_state):
         super()._Update(context, discrete_state)
@@ -69,5 +94,9 @@ class StumbleCorrection(FootOffsetModule):
         old = context.get_discrete_state(self._state).get_value()
         previous = old[:OFFSET_SIZE].reshape(NUM_LEGS, 3)
         latched = context.get_discrete_state(self._latch).get_value()
-        _, latched = self.Step(analysis, previous, latched, self._dt)
+        clearance = context.get_discrete_state(self._clearance).get_value()
+        _, latched = self.Step(analysis, previous, latched, self._dt,
+                               clearance)
         discrete_state.get_mutable_vector(self._latch).SetFromVector(latched)
+        discrete_state.get_mutable_vector(self._clearance).SetFromVector(
+            self.Cleared(analysis, clearance))
