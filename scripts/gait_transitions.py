@@ -46,12 +46,13 @@ import yaml
 
 from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.resources import LoadPreset
+from cpg_drake.simulation.fields import MergeInto
 
 LOG_PERIOD_S = 0.002
 
 
 def Text(a, b, speed, switch, duration, controller,
-         gait_switch=None) -> str:
+         gait_switch=None, overrides=None) -> str:
     data = {}
     if controller == "next":
         data.update(LoadPreset("next"))
@@ -63,6 +64,8 @@ def Text(a, b, speed, switch, duration, controller,
                  "commands": [{"time_s": switch, "gait": b}],
                  "output": {"log_period_s": LOG_PERIOD_S},
                  "criteria": {"min_progress_ratio": 0.0}})
+    if overrides:
+        MergeInto(data, overrides)
     return yaml.safe_dump(data, default_flow_style=True)
 
 
@@ -132,12 +135,12 @@ def RunPair(a, b, args) -> dict:
         return row
     s = LoadScenario(scenario_text=Text(a, b, args.speed, args.switch,
                                         args.duration, args.controller,
-                                        args.gait_switch))
+                                        args.gait_switch, args.overrides))
     result = RunScenario(s, run_dir, f"{a} to {b}")
     m = result.metrics
     row = {"from": a, "to": b, "speed_mps": args.speed,
            "switch_s": args.switch, "controller": args.controller,
-           "gait_switch": args.gait_switch}
+           "gait_switch": args.gait_switch, "overrides": args.overrides}
     if result.logs is None:
         row.update({"fell": False, "success": False,
                     "failure_reason": m["failure_reason"]})
@@ -208,6 +211,11 @@ def main(argv=None) -> int:
                    default=None,
                    help="cpg.gait_switch for every pair (default: the "
                         "config's default)")
+    p.add_argument("--overrides", type=yaml.safe_load, default=None,
+                   help="YAML merged into every pair's scenario last, e.g. "
+                        "\"{speed_control: {max_slowdown_mps: 0.1}}\"")
+    p.add_argument("--pairs", nargs="+", default=None, metavar="A:B",
+                   help="run only these ordered pairs (e.g. walk:bound)")
     p.add_argument("--out", type=Path, default=Path("gait_transitions"),
                    help="output directory (default gait_transitions)")
     p.add_argument("--reuse", action="store_true",
@@ -221,6 +229,14 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     gaits = list(args.gaits)
     pairs = [(a, b) for a in gaits for b in gaits if a != b]
+    if args.pairs:
+        wanted = [tuple(w.split(":")) for w in args.pairs]
+        unknown = [w for w in wanted if w not in pairs]
+        if unknown:
+            p.error(f"--pairs: not an ordered pair of two --gaits: {unknown}")
+        pairs = wanted
+    if args.overrides is not None and not isinstance(args.overrides, dict):
+        p.error("--overrides must be a YAML mapping")
     if args.quick:
         pairs = pairs[:1]
         args.switch, args.duration = 0.5, 1.0
