@@ -16,7 +16,8 @@ from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              LibraryCoefficients,
                                              MakeCpgParams)
 from cpg_drake.control.supervisor import (GaitChange, HeadingConfig,
-                                          HeadingError, SpeedBoost, SpeedControlConfig,
+                                          HeadingError, SpeedBoost,
+                                          SpeedControlConfig,
                                           WalkingSupervisor)
 from cpg_drake.cpg.kernel import BlendEnd, BlendFields, TargetsLayout
 from cpg_drake.cpg.params import TargetEnds

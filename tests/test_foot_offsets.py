@@ -186,6 +186,16 @@ def test_foot_placement_lands_feet_where_a_level_body_would_put_them():
         np.testing.assert_allclose(d, 0.0, atol=1e-12)
 
 
+def _StumbleSimulator(config, analysis):
+    """A StumbleCorrection with ``analysis`` fixed on its input: (module,
+    context, the input port, a simulator)."""
+    module = StumbleCorrection(config, 200.0)
+    context = module.CreateDefaultContext()
+    port = module.GetInputPort("state_analysis")
+    port.FixValue(context, AbstractValue.Make(analysis))
+    return module, context, port, Simulator(module, context)
+
+
 def test_stumble_lifts_a_blocked_swinging_foot_for_the_rest_of_the_swing():
     config = StumbleConfig(enabled=True, max_rate_mps=100.0)
     # LF swinging, a bar's face pushing it back.
@@ -193,11 +203,7 @@ def test_stumble_lifts_a_blocked_swinging_foot_for_the_rest_of_the_swing():
     f_B[0] = [-300.0, 0.0, 50.0]
     a = _Analysis(f_B=f_B, in_swing=np.array([True, False, False, False]),
                   phase=np.array([0.9, 0.1, 0.1, 0.1]))
-    module = StumbleCorrection(config, 200.0)
-    context = module.CreateDefaultContext()
-    port = module.GetInputPort("state_analysis")
-    port.FixValue(context, AbstractValue.Make(a))
-    simulator = Simulator(module, context)
+    module, context, port, simulator = _StumbleSimulator(config, a)
     simulator.AdvanceTo(0.05)
     d = module.GetOutputPort("foot_offsets").Eval(context)[:12].reshape(4, 3)
     np.testing.assert_allclose(d[0], [-config.pull_back_m, 0.0,
@@ -227,11 +233,7 @@ def test_with_clearance_a_foot_still_pushing_off_is_not_blocked():
     swing = np.array([True, False, False, False])
     a = _Analysis(f_B=f_B, in_swing=swing,
                   phase=np.array([0.7, 0.1, 0.1, 0.1]))
-    module = StumbleCorrection(config, 200.0)
-    context = module.CreateDefaultContext()
-    port = module.GetInputPort("state_analysis")
-    port.FixValue(context, AbstractValue.Make(a))
-    simulator = Simulator(module, context)
+    module, context, port, simulator = _StumbleSimulator(config, a)
     simulator.AdvanceTo(0.05)
     out = module.GetOutputPort("foot_offsets")
     np.testing.assert_allclose(out.Eval(context)[:12], 0.0)

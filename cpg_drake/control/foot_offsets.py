@@ -70,15 +70,22 @@ class FootOffsetModule(LeafSystem):
         """The offsets (4, 3) after one tick, from the ``previous`` ones."""
         raise NotImplementedError
 
-    def _Update(self, context, discrete_state):
-        analysis = self._analysis_port.Eval(context)
+    def _Previous(self, context) -> np.ndarray:
+        """The offsets (4, 3) in the state."""
         old = context.get_discrete_state(self._state).get_value()
-        previous = old[:OFFSET_SIZE].reshape(NUM_LEGS, 3)
-        d = np.asarray(self.Offsets(analysis, previous, self._dt, context),
-                       dtype=float).reshape(OFFSET_SIZE)
-        rate = (d - old[:OFFSET_SIZE]) / self._dt
+        return old[:OFFSET_SIZE].reshape(NUM_LEGS, 3)
+
+    def _WriteOffsets(self, context, discrete_state, d) -> None:
+        """Stores the offsets ``d`` (4, 3) and their rate over the tick."""
+        d = np.asarray(d, dtype=float).reshape(OFFSET_SIZE)
+        rate = (d - self._Previous(context).reshape(OFFSET_SIZE)) / self._dt
         discrete_state.get_mutable_vector(self._state).SetFromVector(
             np.concatenate([d, rate]))
+
+    def _Update(self, context, discrete_state):
+        analysis = self._analysis_port.Eval(context)
+        self._WriteOffsets(context, discrete_state, self.Offsets(
+            analysis, self._Previous(context), self._dt, context))
 
 
 def RateLimited(previous, target, max_rate, dt):

@@ -19,10 +19,8 @@ without it reads as an obstacle at every lift-off.
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from cpg_drake.control.foot_offsets import (OFFSET_SIZE, FootOffsetModule,
-                                            RateLimited)
+from cpg_drake.control.foot_offsets import FootOffsetModule, RateLimited
 from cpg_drake.control.reflex_config import StumbleConfig
-from cpg_drake.cpg.gaits import NUM_LEGS
 
 
 class StumbleCorrection(FootOffsetModule):
@@ -41,22 +39,20 @@ class StumbleCorrection(FootOffsetModule):
         super().__init__(config, rate_hz)
         # 1 for a leg whose current swing has met an obstacle.
         self._latch = self.DeclareDiscreteState(BasicVector(np.zeros(4)))
-        # Per leg: in swing at the last tick, then free in this swing.
-        self._clearance = self.DeclareDiscreteState(BasicVector(np.zeros(8)))
+        # 1 for a leg that has been free since its current swing began.
+        self._free = self.DeclareDiscreteState(BasicVector(np.zeros(4)))
 
-    def Cleared(self, analysis, clearance) -> np.ndarray:
-        """The clearance state (8,) after one tick: [in swing, free since
-        this swing began]."""
-        was_swinging, free = clearance[:4] > 0, clearance[4:] > 0
+    def Free(self, analysis, free) -> np.ndarray:
+        """Legs free since their swing began (4,) after one tick, from the
+        last tick's ``free``."""
         free_now = (np.linalg.norm(analysis.f_B, axis=1) <=
                     self._config.force_threshold_N)
-        free = analysis.in_swing & ((free & was_swinging) | free_now)
-        return np.concatenate([analysis.in_swing, free]).astype(float)
+        return analysis.in_swing & ((free > 0) | free_now)
 
-    def Blocked(self, analysis, clearance=None) -> np.ndarray:
+    def Blocked(self, analysis, free=None) -> np.ndarray:
         """Swinging feet that meet an obstacle now, (4,) bool (with
-        ``require_clearance``, only feet free since their swing began, by
-        the last tick's ``clearance`` state)."""
+        ``require_clearance``, only feet ``free`` since their swing began,
+        by the last tick)."""
         c = self._config
         f = analysis.f_B
         horizontal = np.hypot(f[:, 0], f[:, 1])
@@ -66,15 +62,13 @@ class StumbleCorrection(FootOffsetModule):
                    (np.linalg.norm(f, axis=1) > c.force_threshold_N) &
                    (horizontal > c.min_horizontal_ratio * vertical))
         if c.require_clearance:
-            free = (np.zeros(4, bool) if clearance is None else
-                    (clearance[:4] > 0) & (clearance[4:] > 0))
-            blocked &= free
+            blocked &= (np.zeros(4) if free is None else np.asarray(free)) > 0
         return blocked
 
-    def Step(self, analysis, previous, latched, dt, clearance=None):
+    def Step(self, analysis, previous, latched, dt, free=None):
         """(offsets (4, 3), latched (4,)) after one tick."""
         c = self._config
-        active = analysis.in_swing & (self.Blocked(analysis, clearance) |
+        active = analysis.in_swing & (self.Blocked(analysis, free) |
                                       (latched > 0))
         target = np.array([-c.pull_back_m, 0.0, c.lift_m])
         moved = RateLimited(previous, np.tile(target, (4, 1)),
@@ -85,18 +79,18 @@ class StumbleCorrection(FootOffsetModule):
 
     def Offsets(self, analysis, previous, dt, context):
         latched = context.get_discrete_state(self._latch).get_value()
-        clearance = context.get_discrete_state(self._clearance).get_value()
-        return self.Step(analysis, previous, latched, dt, clearance)[0]
+        free = context.get_discrete_state(self._free).get_value()
+        return self.Step(analysis, previous, latched, dt, free)[0]
 
     def _Update(self, context, discrete_state):
-        super()._Update(context, discrete_state)
+        # One step for the offsets and the latch (the base class would
+        # take a second one for the offsets alone).
         analysis = self._analysis_port.Eval(context)
-        old = context.get_discrete_state(self._state).get_value()
-        previous = old[:OFFSET_SIZE].reshape(NUM_LEGS, 3)
         latched = context.get_discrete_state(self._latch).get_value()
-        clearance = context.get_discrete_state(self._clearance).get_value()
-        _, latched = self.Step(analysis, previous, latched, self._dt,
-                               clearance)
+        free = context.get_discrete_state(self._free).get_value()
+        d, latched = self.Step(analysis, self._Previous(context), latched,
+                               self._dt, free)
+        self._WriteOffsets(context, discrete_state, d)
         discrete_state.get_mutable_vector(self._latch).SetFromVector(latched)
-        discrete_state.get_mutable_vector(self._clearance).SetFromVector(
-            self.Cleared(analysis, clearance))
+        discrete_state.get_mutable_vector(self._free).SetFromVector(
+            self.Free(analysis, free).astype(float))

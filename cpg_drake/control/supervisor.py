@@ -139,7 +139,7 @@ def LineGain(config: HeadingConfig, speed: float) -> float:
 
 
 def HeadingError(config: HeadingConfig, y0: float, y: float,
-                 yaw: float, speed: float = 0.0) -> float:
+                 yaw: float, speed: float) -> float:
     """The heading asked for (toward the line y = y0, at the commanded
     ``speed``) less the yaw (rad, wrapped)."""
     c = config
@@ -149,8 +149,7 @@ def HeadingError(config: HeadingConfig, y0: float, y: float,
 
 
 def SpeedDifference(config: HeadingConfig, y0: float, y: float,
-                    yaw: float, yaw_rate: float = 0.0,
-                    speed: float = 0.0) -> float:
+                    yaw: float, yaw_rate: float, speed: float) -> float:
     """Right-minus-left leg speed (m/s) for the lateral offset y from the
     line y = y0, the heading yaw (rad), the yaw rate (rad/s) and the
     commanded speed (m/s)."""
