@@ -26,7 +26,8 @@ def _Load(name):
 @pytest.mark.parametrize("name", ["build_diagram", "run_scenario",
                                   "train_gait", "profile_controller",
                                   "bench_in_plant", "hopf_coupling",
-                                  "gait_cot", "gait_transitions"])
+                                  "gait_cot", "gait_transitions",
+                                  "calibrate_speeds"])
 def test_script_has_usage_docstring_and_help(name, capsys):
     module = _Load(name)
     assert module.__doc__ and f"scripts/{name}.py" in module.__doc__
@@ -185,3 +186,17 @@ def test_gait_transitions_quick_judges_one_pair(tmp_path, capsys):
     assert {"fell", "continuous", "transition_time_s",
             "success"} <= set(rows[0])
     assert (tmp_path / "transitions.png").stat().st_size > 5_000
+
+
+def test_calibrate_speeds_quick_measures_and_writes_a_calibration(tmp_path):
+    from cpg_drake.robot.speed_calibration import LoadSpeedCalibrations
+    module = _Load("calibrate_speeds")
+    target = tmp_path / "calibration.json"
+    assert module.main(["--quick", "--gaits", "trot", "--out",
+                        str(tmp_path / "runs"), "--write", str(target)]) == 0
+    points = json.loads((tmp_path / "runs" / "calibration.json").read_text())
+    assert [p["gait"] for p in points] == ["trot", "trot"]
+    trot = LoadSpeedCalibrations(target)["trot"]
+    assert all(v > 0 for v in trot.speed_mps)
+    # The stride for the first point's body speed is its stride.
+    assert trot.Stride(trot.speed_mps[0]) == pytest.approx(trot.stride_mps[0])

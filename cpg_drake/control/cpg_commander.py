@@ -17,6 +17,11 @@ the supervisor's stride adjustment changes:
 * a stride adjustment: the coefficients, over ``HeadingConfig.transition_s``
   (passed as ``stride_transition_s``).
 
+With ``speed_calibration`` the stride speed for a commanded body speed v
+is the gait's measured inverse s(v) (``cpg_drake.robot.speed_calibration``)
+rather than v itself; the supervisor's boost adds to s(v), and at a gait
+command the boost carries over onto the new gait's s(v).
+
 A gait command is taken in at its time (``gait_switch: immediate``) or,
 with ``gait_switch: phase``, at the moment of the legs' phases that
 ``cpg_drake.control.gait_switch`` chooses (within one old-gait period,
@@ -47,6 +52,7 @@ from cpg_drake.cpg.phase_coupling import GaitPhase
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 from cpg_drake.robot.klibrary import GAIT_MOTIONS, KLibrary, LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES
+from cpg_drake.robot.speed_calibration import LoadSpeedCalibrations
 from cpg_drake.config_fields import Field, ValidateFields
 
 # Legs on each side, for steering (indices into LEGS = LF, RF, LH, RH).
@@ -132,6 +138,14 @@ class CpgConfig:
                                        "checks the legs' phases", gt=0)
     startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
                              "to speed_mps", ge=0)
+    # Off by default: the default controller's trot and walk (and every
+    # figure measured with them) stride at the commanded speed; next.yaml
+    # (the flight gaits' and the pace's controller) switches it on.
+    speed_calibration: bool = Field(
+        False, "stride at the speed the gait's measured calibration says "
+        "makes the commanded body speed (models/library/"
+        "speed_calibration.json, scripts/calibrate_speeds.py); off: "
+        "stride at the commanded speed")
     interpolate_library: bool = Field(True, "interpolate between k-library "
                                       "entries (false: the nearest, as in "
                                       "the paper)")
@@ -164,13 +178,39 @@ def LibraryCoefficients(library: KLibrary, speed: float, step_height: float,
     return a, b
 
 
+def StrideCalibrations(config: CpgConfig, gaits=()) -> dict | None:
+    """gait -> SpeedCalibration for ``config.gait`` and ``gaits`` with
+    ``config.speed_calibration`` (None without); raises naming a gait
+    that has no calibration."""
+    if not config.speed_calibration:
+        return None
+    calibrations = LoadSpeedCalibrations()
+    for g in dict.fromkeys([config.gait, *gaits]):
+        if GetGait(g).name not in calibrations:
+            raise ValueError(f"cpg.speed_calibration: no calibration for "
+                             f"the {GetGait(g).name} (run scripts/"
+                             f"calibrate_speeds.py --gaits "
+                             f"{GetGait(g).name})")
+    return calibrations
+
+
+def StrideSpeed(calibrations: dict | None, gait: str, speed: float) -> float:
+    """The stride speed for the body speed ``speed`` in ``gait``: the
+    speed itself without calibrations (``StrideCalibrations``)."""
+    if calibrations is None:
+        return speed
+    return calibrations[GetGait(gait).name].Stride(speed)
+
+
 def MakeCpgParams(config: CpgConfig, speed: float,
                   library: KLibrary | None = None) -> typing.List[CpgParams]:
     """CpgParams for the four joint types: the k-library coefficients of
-    ``config.gait`` at ``speed`` and the gait's shipped network."""
+    ``config.gait`` at the stride speed for ``speed`` and the gait's
+    shipped network."""
     gait = GetGait(config.gait)
     library = library or LoadKLibrary(gait.name)
-    a, b = library.Coefficients(speed, config.step_height_m,
+    stride = StrideSpeed(StrideCalibrations(config), gait.name, speed)
+    a, b = library.Coefficients(stride, config.step_height_m,
                                 config.interpolate_library)
     network = LoadGaitNetwork(gait.name, config.network, library.period)
     return [CpgParams(network=network, a=a[k], b=b[k], period=library.period,
@@ -298,6 +338,7 @@ class CpgCommander(LeafSystem):
         gait = GetGait(config.gait).name
         self._libraries = {}
         self._networks = {}
+        self._calibrations = StrideCalibrations(config, gaits)
         for g in dict.fromkeys([gait, *gaits]):
             library = LoadKLibrary(g)
             self._libraries[g] = library
@@ -309,7 +350,8 @@ class CpgCommander(LeafSystem):
         a0, b0 = LibraryCoefficients(self._libraries[gait], 0.0,
                                      config.step_height_m,
                                      interpolate=config.interpolate_library)
-        a1, b1 = LibraryCoefficients(self._libraries[gait], speed_mps,
+        stride = StrideSpeed(self._calibrations, gait, speed_mps)
+        a1, b1 = LibraryCoefficients(self._libraries[gait], stride,
                                      config.step_height_m,
                                      interpolate=config.interpolate_library)
         targets = []
@@ -321,7 +363,7 @@ class CpgCommander(LeafSystem):
         self._adjustment_port = self.DeclareVectorInputPort(
             "stride_adjustment", 2)
         self._k = self.DeclareDiscreteState(BasicVector(
-            [GaitIndex(gait), speed_mps, speed_mps, 0.0]))
+            [GaitIndex(gait), speed_mps, stride, 0.0]))
         self._seen = self.DeclareDiscreteState(BasicVector([0.0, 0.0]))
         self._targets = [self.DeclareDiscreteState(BasicVector(P))
                          for P in targets]
@@ -454,9 +496,18 @@ class CpgCommander(LeafSystem):
             library = self._libraries[new_gait]
             lo, hi = library.speed_range
             speed_changed = new_speed != command_mps
-            command_mps = float(np.clip(new_speed, lo, hi))
-            stride = command_mps if speed_changed else float(
-                np.clip(stride, lo, hi))
+            if self._calibrations is None:
+                command_mps = float(np.clip(new_speed, lo, hi))
+                stride = command_mps if speed_changed else float(
+                    np.clip(stride, lo, hi))
+            else:
+                # The boost on the old gait's stride carries over onto the
+                # new gait's stride for the command.
+                boost = 0.0 if speed_changed else stride - StrideSpeed(
+                    self._calibrations, gait, command_mps)
+                command_mps = float(np.clip(new_speed, lo, hi))
+                stride = self._ClipSpeed(new_gait, StrideSpeed(
+                    self._calibrations, new_gait, command_mps) + boost)
             gait = new_gait
             network = PackNetwork(self._networks[gait], library.period)
             offsets = GetGait(gait).phase_offsets
@@ -470,12 +521,14 @@ class CpgCommander(LeafSystem):
             # bound with the trot's runs 0.68 m/s against 0.55 at 0.5
             # m/s); the units take them in at their next event, θ kept
             # continuous (``CpgUnit``).
-            a_start, _ = self._Coefficients(gait, command_mps, 0.0)
+            a_start, _ = self._Coefficients(gait, StrideSpeed(
+                self._calibrations, gait, command_mps), 0.0)
             targets = [WithSigns(P, NeuronSigns(a_start[k][:, 1]))
                        for k, P in enumerate(targets)]
         elif new_speed != command_mps:
             command_mps = new_speed
-            stride = self._ClipSpeed(gait, new_speed)
+            stride = self._ClipSpeed(gait, StrideSpeed(
+                self._calibrations, gait, new_speed))
             a, b = self._Coefficients(gait, stride, difference)
             targets = [Retarget(P, t, c.transition_s,
                                 StackedCoefficients(a[k], b[k]))
@@ -483,7 +536,8 @@ class CpgCommander(LeafSystem):
         boost, new_difference = (float(v) for v in adjustment)
         if boost != seen[0] or new_difference != seen[1]:
             seen = np.array([boost, new_difference])
-            stride = self._ClipSpeed(gait, command_mps + boost)
+            stride = self._ClipSpeed(gait, StrideSpeed(
+                self._calibrations, gait, command_mps) + boost)
             difference = new_difference
             a, b = self._Coefficients(gait, stride, difference)
             # During a gait change the patterns keep pace with the leg

@@ -101,7 +101,9 @@ class SpeedControlConfig:
     # The default controller trots about 16% faster than its stride (its
     # offset modules and the contact-driven phase lengthen the stroke and
     # shorten the swing); a slow-down lets the loop take that off. Off by
-    # default until it is measured on the robustness suites.
+    # default until it is measured on the robustness suites; the gaits of
+    # next.yaml take it off with a measured stride instead
+    # (``cpg.speed_calibration``), which a gait command changes with it.
     max_slowdown_mps: float = Field(0.0, "largest stride speed taken off "
                                     "the command while the robot runs "
                                     "faster than commanded (0: the loop "
