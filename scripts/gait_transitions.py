@@ -3,8 +3,10 @@
 at a common speed (issue 14), and a 6x6 figure of the outcomes.
 
     python scripts/gait_transitions.py [--gaits walk trot ...] [--speed 0.5]
-        [--switch 4] [--duration 8] [--controller next|gait] [--out DIR]
-        [--gait-switch immediate|phase] [--reuse [--rejudge]] [--quick]
+        [--switch 4 | --switches 4 4.08 ...] [--duration 8]
+        [--controller next|gait] [--out DIR] [--overrides YAML]
+        [--pairs A:B ...] [--gait-switch immediate|phase]
+        [--reuse [--rejudge]] [--quick]
 
 Each pair (A, B) is the default scenario in gait A at ``--speed`` with one
 command, ``{time_s: SWITCH, gait: B}`` (the CPG blends the networks,
@@ -30,10 +32,18 @@ is within 25% of the command and stays there to the end of the run (None:
 not recovered). A pair succeeds with no fall, continuous commands and the
 speed recovered within 2 s.
 
-Writes DIR/<A>_to_<B>/ (each run's outputs), DIR/transitions.json and
-DIR/transitions.png (the matrix: green succeeded, orange no fall but
-not recovered in 2 s or a command jump, red fell; the number is the
-transition time in s, or the time of the fall after the switch).
+One switch time is one sample of the old gait's phase at the command, and
+a pair's outcome can turn on it; ``--switches`` runs every pair at each of
+several times (e.g. ``4 4.08 4.16 4.24 4.32``, spread over the flight
+gaits' whole cycle and half the walk's) and counts the successes per pair.
+
+Writes DIR/<A>_to_<B>/ (each run's outputs; DIR/<A>_to_<B>_at_<T>/ with
+``--switches``), DIR/transitions.json and DIR/transitions.png (the
+matrix: green succeeded, orange no fall but not recovered in 2 s or a
+command jump, red fell; the number is the transition time in s, or the
+time of the fall after the switch; with ``--switches`` each cell is the
+successes out of the runs, coloured by their share, and the summary line
+gives the 95% Wilson interval of the whole matrix's share).
 """
 
 import argparse
@@ -47,6 +57,7 @@ import yaml
 from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.resources import LoadPreset
 from cpg_drake.simulation.fields import MergeInto
+from cpg_drake.studies.validate import WilsonInterval
 
 LOG_PERIOD_S = 0.002
 
@@ -59,8 +70,8 @@ def Text(a, b, speed, switch, duration, controller,
     cpg = {"gait": a, "gait_controller": controller == "gait"}
     if gait_switch is not None:
         cpg["gait_switch"] = gait_switch
-    data.update({"cpg": cpg,
-                 "speed_mps": speed, "duration_s": duration,
+    MergeInto(data, {"cpg": cpg})
+    data.update({"speed_mps": speed, "duration_s": duration,
                  "commands": [{"time_s": switch, "gait": b}],
                  "output": {"log_period_s": LOG_PERIOD_S},
                  "criteria": {"min_progress_ratio": 0.0}})
@@ -119,10 +130,11 @@ def Judge(logs, metrics, speed, switch, blend_s: float = 1.0) -> dict:
                             recovered is not None and recovered <= 2.0)}
 
 
-def RunPair(a, b, args) -> dict:
+def RunPair(a, b, switch, args) -> dict:
     from cpg_drake.simulation.run import RunScenario
     from cpg_drake.simulation.scenarios import LoadScenario
-    run_dir = args.out / f"{a}_to_{b}"
+    run_dir = args.out / (f"{a}_to_{b}" if len(args.switches) == 1
+                          else f"{a}_to_{b}_at_{switch:g}")
     path = run_dir / "pair.json"
     if args.reuse and path.exists():
         row = json.loads(path.read_text())
@@ -133,23 +145,31 @@ def RunPair(a, b, args) -> dict:
             row.pop("command_step_before", None)
             path.write_text(json.dumps(row, indent=1))
         return row
-    s = LoadScenario(scenario_text=Text(a, b, args.speed, args.switch,
+    s = LoadScenario(scenario_text=Text(a, b, args.speed, switch,
                                         args.duration, args.controller,
                                         args.gait_switch, args.overrides))
     result = RunScenario(s, run_dir, f"{a} to {b}")
     m = result.metrics
     row = {"from": a, "to": b, "speed_mps": args.speed,
-           "switch_s": args.switch, "controller": args.controller,
+           "switch_s": switch, "controller": args.controller,
            "gait_switch": args.gait_switch, "overrides": args.overrides}
     if result.logs is None:
         row.update({"fell": False, "success": False,
                     "failure_reason": m["failure_reason"]})
     else:
-        row.update(Judge(result.logs, m, args.speed, args.switch))
+        row.update(Judge(result.logs, m, args.speed, switch))
     row["distance_m"] = m.get("distance_m")
     run_dir.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(row, indent=1))
     return row
+
+
+def Cells(rows) -> dict:
+    """(from, to) -> that pair's rows."""
+    cells = {}
+    for r in rows:
+        cells.setdefault((r["from"], r["to"]), []).append(r)
+    return cells
 
 
 def Plot(rows, gaits, path: Path, title: str) -> None:
@@ -159,7 +179,21 @@ def Plot(rows, gaits, path: Path, title: str) -> None:
     n = len(gaits)
     color = np.ones((n, n, 3))
     fig, ax = plt.subplots(figsize=(6.4, 5.6))
-    for r in rows:
+    cells = Cells(rows)
+    several = any(len(c) > 1 for c in cells.values())
+    for (a, b), runs in cells.items() if several else ():
+        i, j = gaits.index(a), gaits.index(b)
+        ok = [r for r in runs if r["success"]]
+        share = len(ok) / len(runs)
+        green, orange = np.array((0.55, 0.85, 0.55)), np.array((1, 0.8, 0.45))
+        color[i, j] = green if share == 1 else (
+            (0.95, 0.5, 0.5) if not ok else orange + share * (green - orange))
+        falls = sum(r["fell"] for r in runs)
+        label = f"{len(ok)}/{len(runs)}" + (
+            f"\n{np.mean([r['transition_time_s'] for r in ok]):.2f} s"
+            if ok else "") + (f"\n{falls} fell" if falls else "")
+        ax.text(j, i, label, ha="center", va="center", fontsize=8)
+    for r in rows if not several else ():
         i, j = gaits.index(r["from"]), gaits.index(r["to"])
         if r["success"]:
             c, label = (0.55, 0.85, 0.55), f"{r['transition_time_s']:.2f}"
@@ -179,9 +213,13 @@ def Plot(rows, gaits, path: Path, title: str) -> None:
     ax.imshow(color)
     ax.set_xticks(range(n), gaits)
     ax.set_yticks(range(n), gaits)
-    ax.set_xlabel("to\n(green: speed back within 25% in 2 s, the number its "
-                  "time in s; orange: later,\nnot recovered or a command "
-                  "jump; red: fell, time after the switch)", fontsize=8)
+    ax.set_xlabel(
+        "to\n(successes of the switch times, the mean time of the "
+        "successes;\ngreen: all, red: none; a success: speed back within "
+        "25% in 2 s)" if several else
+        "to\n(green: speed back within 25% in 2 s, the number its "
+        "time in s; orange: later,\nnot recovered or a command "
+        "jump; red: fell, time after the switch)", fontsize=8)
     ax.set_ylabel("from")
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
@@ -201,6 +239,9 @@ def main(argv=None) -> int:
                    help="commanded speed, m/s (default 0.5)")
     p.add_argument("--switch", type=float, default=4.0,
                    help="time of the gait command, s (default 4)")
+    p.add_argument("--switches", type=float, nargs="+", default=None,
+                   metavar="T", help="run every pair at each of these "
+                   "switch times, s (instead of --switch)")
     p.add_argument("--duration", type=float, default=8.0,
                    help="simulated time per pair, s (default 8)")
     p.add_argument("--controller", choices=("next", "gait"), default="next",
@@ -237,29 +278,41 @@ def main(argv=None) -> int:
         pairs = wanted
     if args.overrides is not None and not isinstance(args.overrides, dict):
         p.error("--overrides must be a YAML mapping")
+    args.switches = list(args.switches or [args.switch])
     if args.quick:
         pairs = pairs[:1]
-        args.switch, args.duration = 0.5, 1.0
-    if not 0 < args.switch < args.duration:
-        p.error("--switch must be inside (0, --duration)")
+        args.switches, args.duration = [0.5], 1.0
+    if not all(0 < t < args.duration for t in args.switches) or \
+            len(set(args.switches)) != len(args.switches):
+        p.error("--switch/--switches: distinct times inside (0, --duration)")
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for a, b in pairs:
-        row = RunPair(a, b, args)
+    for (a, b), switch in ((pair, t) for pair in pairs
+                           for t in args.switches):
+        row = RunPair(a, b, switch, args)
         rows.append(row)
-        print(f"{a:5s} -> {b:5s}: {'ok  ' if row['success'] else 'FAIL'} "
+        at = f" at {switch:g} s" if len(args.switches) > 1 else ""
+        print(f"{a:5s} -> {b:5s}{at}: "
+              f"{'ok  ' if row['success'] else 'FAIL'} "
               f"fell {row['fell']}, continuous {row.get('continuous')}, "
               f"transition {row.get('transition_time_s')} s, "
               f"{row.get('failure_reason') or ''}", flush=True)
     (args.out / "transitions.json").write_text(json.dumps(rows, indent=1))
     ok = sum(r["success"] for r in rows)
+    lo, hi = WilsonInterval(ok, len(rows))
+    pairs_ok = sum(all(r["success"] for r in c)
+                   for c in Cells(rows).values())
+    at = (f"switch at {args.switches[0]:g} s" if len(args.switches) == 1
+          else f"{len(args.switches)} switch times")
     Plot(rows, gaits, args.out / "transitions.png",
-         f"gait transitions at {args.speed} m/s, switch at {args.switch} s "
+         f"gait transitions at {args.speed} m/s, {at} "
          f"({args.controller} controller"
          + (f", {args.gait_switch} switch" if args.gait_switch else "")
          + f"): {ok}/{len(rows)} succeeded")
-    print(f"{ok}/{len(rows)} succeeded; wrote {args.out / 'transitions.json'}"
-          f" and {args.out / 'transitions.png'}")
+    print(f"{ok}/{len(rows)} succeeded (95% interval {100 * lo:.0f}-"
+          f"{100 * hi:.0f}%; {pairs_ok}/{len(Cells(rows))} pairs every "
+          f"time); wrote {args.out / 'transitions.json'} and "
+          f"{args.out / 'transitions.png'}")
     return 0
 
 

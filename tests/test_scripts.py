@@ -188,6 +188,23 @@ def test_gait_transitions_quick_judges_one_pair(tmp_path, capsys):
     assert (tmp_path / "transitions.png").stat().st_size > 5_000
 
 
+def test_gait_transitions_counts_several_switch_times_per_pair(tmp_path):
+    module = _Load("gait_transitions")
+    rows = [{"from": "trot", "to": "walk", "success": ok, "fell": fell,
+             "transition_time_s": tt}
+            for ok, fell, tt in ((True, False, 0.5), (True, False, 1.5),
+                                 (False, True, None))]
+    rows.append({"from": "walk", "to": "trot", "success": True,
+                 "fell": False, "transition_time_s": 0.0})
+    cells = module.Cells(rows)
+    assert [len(cells[p]) for p in (("trot", "walk"), ("walk", "trot"))] \
+        == [3, 1]
+    module.Plot(rows, ["walk", "trot"], tmp_path / "m.png", "two switches")
+    assert (tmp_path / "m.png").stat().st_size > 5_000
+    with pytest.raises(SystemExit):
+        module.main(["--switches", "4", "4", "--out", str(tmp_path)])
+
+
 def test_calibrate_speeds_quick_measures_and_writes_a_calibration(tmp_path):
     from cpg_drake.robot.speed_calibration import LoadSpeedCalibrations
     module = _Load("calibrate_speeds")
