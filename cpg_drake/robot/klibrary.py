@@ -104,7 +104,8 @@ _BEYOND_PAPER = LoadPreset("next")
 # 0.34 / 0.26 with; a 7 cm cap rolls the body 14°, 10 cm 17-19°), and
 # its heading loop asks more heading per m off the line below 0.6 m/s
 # (0.33 / 0.27 / 0.20 with both).
-_PACE = {**_BEYOND_PAPER, "cpg": {"step_height_m": 0.10},
+_PACE = {**_BEYOND_PAPER,
+         "cpg": {**_BEYOND_PAPER.get("cpg", {}), "step_height_m": 0.10},
          "heading": {**_BEYOND_PAPER["heading"], "line_speed_ref_mps": 0.6},
          "reflexes": {**_BEYOND_PAPER["reflexes"],
                       "foot_placement": {"enabled": True, "line_gain": 1.0,

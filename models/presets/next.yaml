@@ -7,6 +7,11 @@
 # held at their earlier values here: a bound or a jump pitches by design,
 # and the pushes were not measured with those gaits. (The pace's controller,
 # robot/klibrary.py, puts them back: the pace does not pitch by design.)
+# The stride is calibrated (cpg.speed_calibration, models/library/
+# speed_calibration.json): without it these gaits run 12-16% faster than
+# commanded (the pace 10% slower), and a gait command hands the new gait a
+# stride that overshoots the band its speed is judged by.
+cpg: {speed_calibration: true}
 reflexes:
   rpy: {enabled: false}
   body_balance: {enabled: false}
