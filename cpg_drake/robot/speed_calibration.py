@@ -74,6 +74,7 @@ class SpeedCalibration:
         return float(np.interp(speed, v, s))
 
     def ToDict(self) -> dict:
+        """The table as the calibration file stores it."""
         return {"stride_mps": [float(x) for x in self.stride_mps],
                 "speed_mps": [float(x) for x in self.speed_mps]}
 
