@@ -5,7 +5,7 @@ at a common speed (issue 14), and a 6x6 figure of the outcomes.
     python scripts/gait_transitions.py [--gaits walk trot ...] [--speed 0.5]
         [--switch 4 | --switches 4 4.08 ...] [--duration 8]
         [--controller next|gait] [--out DIR] [--overrides YAML]
-        [--pairs A:B ...] [--gait-switch immediate|phase]
+        [--pairs A:B ...] [--gait-switch immediate|phase] [--workers N]
         [--reuse [--rejudge]] [--quick]
 
 Each pair (A, B) is the default scenario in gait A at ``--speed`` with one
@@ -19,7 +19,9 @@ and the trot also walk with it); ``gait`` keeps the starting gait's own
 defaults. ``--gait-switch`` sets ``cpg.gait_switch`` (default: the
 config's): phase takes the command in at a moment of the legs' phases
 (within one old-gait period of it); the times below still count from the
-command. Runs are one after the other (one simulation at a time).
+command. Runs are one after the other in this process, or with
+``--workers N`` on N local processes (the sweeps' pool: a run that
+crashes fails alone; the workers' output goes to DIR/workers.log).
 
 Judged per pair, after the switch: no fall; the joint commands continuous
 (the largest step |Δq - q̇ Δt| between 2 ms log samples from the switch
@@ -130,38 +132,82 @@ def Judge(logs, metrics, speed, switch, blend_s: float = 1.0) -> dict:
                             recovered is not None and recovered <= 2.0)}
 
 
-def RunPair(a, b, switch, args) -> dict:
-    from cpg_drake.simulation.run import RunScenario
-    from cpg_drake.simulation.scenarios import LoadScenario
-    run_dir = args.out / (f"{a}_to_{b}" if len(args.switches) == 1
-                          else f"{a}_to_{b}_at_{switch:g}")
+def RunDir(a, b, switch, args) -> Path:
+    return args.out / (f"{a}_to_{b}" if len(args.switches) == 1
+                       else f"{a}_to_{b}_at_{switch:g}")
+
+
+def KeptRow(a, b, switch, args):
+    """The pair's row already in --out (with --reuse; judged again with
+    --rejudge), or None."""
+    run_dir = RunDir(a, b, switch, args)
     path = run_dir / "pair.json"
-    if args.reuse and path.exists():
-        row = json.loads(path.read_text())
-        if args.rejudge and (run_dir / "logs.npz").exists():
-            logs = dict(np.load(run_dir / "logs.npz"))
-            m = json.loads((run_dir / "metrics.json").read_text())
-            row.update(Judge(logs, m, row["speed_mps"], row["switch_s"]))
-            row.pop("command_step_before", None)
-            path.write_text(json.dumps(row, indent=1))
-        return row
-    s = LoadScenario(scenario_text=Text(a, b, args.speed, switch,
-                                        args.duration, args.controller,
-                                        args.gait_switch, args.overrides))
-    result = RunScenario(s, run_dir, f"{a} to {b}")
-    m = result.metrics
+    if not (args.reuse and path.exists()):
+        return None
+    row = json.loads(path.read_text())
+    if args.rejudge and (run_dir / "logs.npz").exists():
+        logs = dict(np.load(run_dir / "logs.npz"))
+        m = json.loads((run_dir / "metrics.json").read_text())
+        row.update(Judge(logs, m, row["speed_mps"], row["switch_s"]))
+        row.pop("command_step_before", None)
+        path.write_text(json.dumps(row, indent=1))
+    return row
+
+
+def PairRow(a, b, switch, args, logs, metrics) -> dict:
+    """Judges one run (``logs`` None: it has none) and writes its
+    pair.json."""
     row = {"from": a, "to": b, "speed_mps": args.speed,
            "switch_s": switch, "controller": args.controller,
            "gait_switch": args.gait_switch, "overrides": args.overrides}
-    if result.logs is None:
-        row.update({"fell": False, "success": False,
-                    "failure_reason": m["failure_reason"]})
+    if logs is None:
+        row.update({"fell": bool(metrics.get("fell", False)),
+                    "success": False,
+                    "failure_reason": metrics.get("failure_reason")})
     else:
-        row.update(Judge(result.logs, m, args.speed, switch))
-    row["distance_m"] = m.get("distance_m")
+        row.update(Judge(logs, metrics, args.speed, switch))
+    row["distance_m"] = metrics.get("distance_m")
+    run_dir = RunDir(a, b, switch, args)
     run_dir.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(row, indent=1))
+    (run_dir / "pair.json").write_text(json.dumps(row, indent=1))
     return row
+
+
+def RunPair(a, b, switch, args) -> dict:
+    """One run in this process."""
+    from cpg_drake.simulation.run import RunScenario
+    from cpg_drake.simulation.scenarios import LoadScenario
+    s = LoadScenario(scenario_text=Text(a, b, args.speed, switch,
+                                        args.duration, args.controller,
+                                        args.gait_switch, args.overrides))
+    result = RunScenario(s, RunDir(a, b, switch, args), f"{a} to {b}")
+    return PairRow(a, b, switch, args, result.logs, result.metrics)
+
+
+def RunPairsInPool(jobs, args):
+    """Runs the (a, b, switch) jobs on ``args.workers`` local processes
+    (the sweeps' pool, ``cpg_drake.studies.sweep.backends``); yields each
+    job's row as its run finishes. A run writes its outputs as
+    ``RunScenario`` does, and is judged from its logs.npz."""
+    from cpg_drake.studies.sweep.backends import LocalOutcomes
+    from cpg_drake.studies.sweep.runner import RunScenarioYaml
+    tasks = [{"run_id": str(RunDir(a, b, t, args).name),
+              "run_fn": RunScenarioYaml,
+              "scenario_yaml": Text(a, b, args.speed, t, args.duration,
+                                    args.controller, args.gait_switch,
+                                    args.overrides),
+              "run_dir": str(RunDir(a, b, t, args)), "name": f"{a} to {b}",
+              "job": (a, b, t)} for a, b, t in jobs]
+    for task, outcome in LocalOutcomes(tasks, args.workers,
+                                       log_path=args.out / "workers.log"):
+        a, b, t = task["job"]
+        run_dir = Path(task["run_dir"])
+        metrics = outcome.get("metrics") or {
+            "fell": False, "failure_reason": outcome.get("error")}
+        logs = (dict(np.load(run_dir / "logs.npz"))
+                if outcome.get("metrics") and (run_dir / "logs.npz").exists()
+                else None)
+        yield (a, b, t), PairRow(a, b, t, args, logs, metrics)
 
 
 def Cells(rows) -> dict:
@@ -259,6 +305,9 @@ def main(argv=None) -> int:
                    help="run only these ordered pairs (e.g. walk:bound)")
     p.add_argument("--out", type=Path, default=Path("gait_transitions"),
                    help="output directory (default gait_transitions)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="local worker processes (default 1: one run after "
+                        "the other in this process)")
     p.add_argument("--reuse", action="store_true",
                    help="keep pairs whose pair.json is already in --out")
     p.add_argument("--rejudge", action="store_true",
@@ -282,21 +331,37 @@ def main(argv=None) -> int:
     if args.quick:
         pairs = pairs[:1]
         args.switches, args.duration = [0.5], 1.0
+    if args.workers < 1:
+        p.error("--workers must be >= 1")
     if not all(0 < t < args.duration for t in args.switches) or \
             len(set(args.switches)) != len(args.switches):
         p.error("--switch/--switches: distinct times inside (0, --duration)")
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for (a, b), switch in ((pair, t) for pair in pairs
-                           for t in args.switches):
-        row = RunPair(a, b, switch, args)
-        rows.append(row)
-        at = f" at {switch:g} s" if len(args.switches) > 1 else ""
+    jobs = [(a, b, t) for a, b in pairs for t in args.switches]
+    several = len(args.switches) > 1
+
+    def Report(job, row):
+        a, b, switch = job
+        at = f" at {switch:g} s" if several else ""
         print(f"{a:5s} -> {b:5s}{at}: "
               f"{'ok  ' if row['success'] else 'FAIL'} "
               f"fell {row['fell']}, continuous {row.get('continuous')}, "
               f"transition {row.get('transition_time_s')} s, "
               f"{row.get('failure_reason') or ''}", flush=True)
+
+    done = {job: KeptRow(*job, args) for job in jobs}
+    for job in jobs:
+        if done[job] is not None:
+            Report(job, done[job])
+    todo = [job for job in jobs if done[job] is None]
+    if args.workers > 1:
+        finished = RunPairsInPool(todo, args)
+    else:
+        finished = ((job, RunPair(*job, args)) for job in todo)
+    for job, row in finished:     # as each run finishes
+        done[job] = row
+        Report(job, row)
+    rows = [done[job] for job in jobs]
     (args.out / "transitions.json").write_text(json.dumps(rows, indent=1))
     ok = sum(r["success"] for r in rows)
     lo, hi = WilsonInterval(ok, len(rows))

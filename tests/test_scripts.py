@@ -217,3 +217,17 @@ def test_calibrate_speeds_quick_measures_and_writes_a_calibration(tmp_path):
     assert all(v > 0 for v in trot.speed_mps)
     # The stride for the first point's body speed is its stride.
     assert trot.Stride(trot.speed_mps[0]) == pytest.approx(trot.stride_mps[0])
+
+
+def test_gait_transitions_on_two_workers_judges_as_in_process(tmp_path):
+    module = _Load("gait_transitions")
+    argv = ["--gaits", "trot", "walk", "--pairs", "trot:walk", "--switches",
+            "0.5", "0.6", "--duration", "1.2"]
+    assert module.main(argv + ["--out", str(tmp_path / "one")]) == 0
+    assert module.main(argv + ["--out", str(tmp_path / "pool"),
+                               "--workers", "2"]) == 0
+    for t in ("0.5", "0.6"):
+        rows = [json.loads((tmp_path / d / f"trot_to_walk_at_{t}" /
+                            "pair.json").read_text()) for d in ("one", "pool")]
+        assert rows[0] == rows[1] and rows[0]["switch_s"] == float(t)
+    assert (tmp_path / "pool" / "workers.log").exists()
