@@ -43,6 +43,7 @@ from cpg_drake.robot.speed_calibration import (CalibrationPath,
                                                FitCalibration,
                                                LoadSpeedCalibrations,
                                                WriteSpeedCalibrations)
+from cpg_drake.simulation.fields import MergeInto
 
 
 def Strides(gait: str, points: int) -> list:
@@ -52,11 +53,12 @@ def Strides(gait: str, points: int) -> list:
 
 def Text(gait: str, stride: float, duration: float, controller: str) -> str:
     data = LoadPreset("next") if controller == "next" else {}
-    data.update({"cpg": {"gait": gait, "gait_controller": controller == "gait",
-                         "speed_calibration": False},
-                 "speed_mps": stride, "duration_s": duration,
-                 "criteria": {"min_progress_ratio": 0.0}})
-    data.setdefault("speed_control", {})["enabled"] = False
+    MergeInto(data, {"cpg": {"gait": gait,
+                             "gait_controller": controller == "gait",
+                             "speed_calibration": False},
+                     "speed_mps": stride, "duration_s": duration,
+                     "speed_control": {"enabled": False},
+                     "criteria": {"min_progress_ratio": 0.0}})
     return yaml.safe_dump(data, default_flow_style=True)
 
 

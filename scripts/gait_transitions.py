@@ -173,23 +173,14 @@ def PairRow(a, b, switch, args, logs, metrics) -> dict:
     return row
 
 
-def RunPair(a, b, switch, args) -> dict:
-    """One run in this process."""
-    from cpg_drake.simulation.run import RunScenario
-    from cpg_drake.simulation.scenarios import LoadScenario
-    s = LoadScenario(scenario_text=Text(a, b, args.speed, switch,
-                                        args.duration, args.controller,
-                                        args.gait_switch, args.overrides))
-    result = RunScenario(s, RunDir(a, b, switch, args), f"{a} to {b}")
-    return PairRow(a, b, switch, args, result.logs, result.metrics)
-
-
-def RunPairsInPool(jobs, args):
-    """Runs the (a, b, switch) jobs on ``args.workers`` local processes
-    (the sweeps' pool, ``cpg_drake.studies.sweep.backends``); yields each
-    job's row as its run finishes. A run writes its outputs as
+def RunPairs(jobs, args):
+    """Runs the (a, b, switch) jobs, one after the other in this process
+    or with ``args.workers`` > 1 on that many local processes (the sweeps'
+    backends, ``cpg_drake.studies.sweep.backends``); yields each job and
+    its row as its run finishes. A run writes its outputs as
     ``RunScenario`` does, and is judged from its logs.npz."""
-    from cpg_drake.studies.sweep.backends import LocalOutcomes
+    from cpg_drake.studies.sweep.backends import (InProcessOutcomes,
+                                                  LocalOutcomes)
     from cpg_drake.studies.sweep.runner import RunScenarioYaml
     tasks = [{"run_id": str(RunDir(a, b, t, args).name),
               "run_fn": RunScenarioYaml,
@@ -198,8 +189,10 @@ def RunPairsInPool(jobs, args):
                                     args.overrides),
               "run_dir": str(RunDir(a, b, t, args)), "name": f"{a} to {b}",
               "job": (a, b, t)} for a, b, t in jobs]
-    for task, outcome in LocalOutcomes(tasks, args.workers,
-                                       log_path=args.out / "workers.log"):
+    outcomes = (LocalOutcomes(tasks, args.workers,
+                              log_path=args.out / "workers.log")
+                if args.workers > 1 else InProcessOutcomes(tasks))
+    for task, outcome in outcomes:
         a, b, t = task["job"]
         run_dir = Path(task["run_dir"])
         metrics = outcome.get("metrics") or {
@@ -354,11 +347,14 @@ def main(argv=None) -> int:
         if done[job] is not None:
             Report(job, done[job])
     todo = [job for job in jobs if done[job] is None]
-    if args.workers > 1:
-        finished = RunPairsInPool(todo, args)
-    else:
-        finished = ((job, RunPair(*job, args)) for job in todo)
-    for job, row in finished:     # as each run finishes
+    if todo:
+        # Bad input (an unknown field in --overrides) is named here, not
+        # recorded as a failed run per pair.
+        from cpg_drake.simulation.scenarios import LoadScenario
+        LoadScenario(scenario_text=Text(
+            todo[0][0], todo[0][1], args.speed, todo[0][2], args.duration,
+            args.controller, args.gait_switch, args.overrides))
+    for job, row in RunPairs(todo, args):     # as each run finishes
         done[job] = row
         Report(job, row)
     rows = [done[job] for job in jobs]

@@ -496,18 +496,14 @@ class CpgCommander(LeafSystem):
             library = self._libraries[new_gait]
             lo, hi = library.speed_range
             speed_changed = new_speed != command_mps
-            if self._calibrations is None:
-                command_mps = float(np.clip(new_speed, lo, hi))
-                stride = command_mps if speed_changed else float(
-                    np.clip(stride, lo, hi))
-            else:
-                # The boost on the old gait's stride carries over onto the
-                # new gait's stride for the command.
-                boost = 0.0 if speed_changed else stride - StrideSpeed(
-                    self._calibrations, gait, command_mps)
-                command_mps = float(np.clip(new_speed, lo, hi))
-                stride = self._ClipSpeed(new_gait, StrideSpeed(
-                    self._calibrations, new_gait, command_mps) + boost)
+            old_base = StrideSpeed(self._calibrations, gait, command_mps)
+            command_mps = float(np.clip(new_speed, lo, hi))
+            base = StrideSpeed(self._calibrations, new_gait, command_mps)
+            # The new gait's stride for the command; the boost on the old
+            # stride carries over (as a shift of its base: without a
+            # calibration the stride is kept as it is).
+            stride = self._ClipSpeed(new_gait, base if speed_changed
+                                     else stride + (base - old_base))
             gait = new_gait
             network = PackNetwork(self._networks[gait], library.period)
             offsets = GetGait(gait).phase_offsets
