@@ -44,6 +44,17 @@ def test_short_flat_trot_makes_progress_without_falling(tmp_path):
     assert logs["joint_state"].shape[0] == 32
     assert logs["foot_forces"].shape[0] == 12
     assert logs["neurons_knee"].shape[0] == 8
+    # Each leg's CPG phase: in [0, 1), the trot's diagonals half a cycle
+    # apart, running at about 1 / T = 2 cycles/s (the contact-driven phase
+    # moves it a little).
+    phase, t = logs["leg_phase"], logs["t"]
+    assert phase.shape[0] == 4 and phase.min() >= 0 and phase.max() < 1
+    late = t > 2.0
+    turns = np.unwrap(2 * np.pi * phase[0, late]) / (2 * np.pi)
+    rate = (turns[-1] - turns[0]) / (t[late][-1] - t[late][0])
+    assert rate == pytest.approx(2.0, rel=0.15)
+    lag = np.mod(phase[1, late] - phase[0, late], 1.0)
+    assert np.median(np.abs(lag - 0.5)) < 0.05
     # Feet carry the robot's weight (150 kg).
     total_fz = logs["foot_forces"][2::3].sum(axis=0)
     assert np.mean(total_fz[logs["t"] > 1.0]) == pytest.approx(150 * 9.81,

@@ -186,6 +186,10 @@ def _AddLoggers(builder, built_parts, scenario) -> dict:
             dt)} if reflex.phase_feedback is not None else {}),
         "k_vector": LogVectorOutput(
             cpg.commander.get_k_vector_output_port(), builder, dt),
+        # Each leg's CPG phase in [0, 1) (touchdown at 0), as the state
+        # analysis reads it.
+        "leg_phase": LogVectorOutput(cpg.get_phase_output_port(), builder,
+                                     dt),
         # The full [q; v], for replays and videos.
         "plant_state": LogVectorOutput(plant.get_state_output_port(),
                                        builder, dt),
