@@ -24,6 +24,7 @@ from cpg_drake.cpg.params import TargetEnds
 from cpg_drake.robot.klibrary import LoadKLibrary
 
 TROT = LoadKLibrary("trot")
+TROT_OFFSETS = (0.0, 0.5, 0.5, 0.0)
 
 
 # --- CommandSource -----------------------------------------------------------
@@ -269,12 +270,36 @@ def test_a_gait_command_retargets_network_offsets_and_period():
     walk = LoadKLibrary("walk")
     for P in targets:
         offsets = BlendEnd(P, TargetsLayout(P).offsets)
-        # Reached the shortest way round the cycle: within half a cycle of
-        # the trot's offsets, equal to the walk's modulo 1.
-        np.testing.assert_allclose(np.mod(offsets, 1.0),
+        # The walk's phase relations, reached with the least moves from the
+        # trot's offsets: an eighth of a cycle per leg.
+        np.testing.assert_allclose(np.mod(offsets - offsets[0], 1.0),
                                    [0.0, 0.5, 0.25, 0.75], atol=1e-12)
+        np.testing.assert_allclose(np.abs(offsets - TROT_OFFSETS), 0.125)
         omega = BlendEnd(P, TargetsLayout(P).network)[-1]
         assert omega == pytest.approx(2 * math.pi / walk.period)
+
+
+@pytest.mark.parametrize("rule", ["table", "least_shift"])
+def test_trot_to_bound_offsets_by_the_table_or_the_least_shift(rule):
+    """Trot (0, .5, .5, 0) to bound (0, 0, .5, .5): by the table the right
+    legs move half a cycle and the left ones not at all; turned by the
+    least-shift rotation every leg moves a quarter cycle, with the bound's
+    phase relations (front pair together, hind pair half a cycle after)."""
+    config = CpgConfig(gait_offsets=rule)
+    diagram, commander = _CommanderDiagram(
+        config, 0.5, [CommandEvent(time_s=0.5, gait="bound")])
+    targets, _ = _Targets(diagram, commander, 0.55)
+    for P in targets:
+        _, _, start, end, _ = BlendFields(P, TargetsLayout(P).offsets)
+        np.testing.assert_allclose(start, TROT_OFFSETS, atol=1e-12)
+        moves = end - start
+        if rule == "table":
+            np.testing.assert_allclose(np.abs(moves), [0.0, 0.5, 0.0, 0.5])
+        else:
+            np.testing.assert_allclose(np.abs(moves), 0.25)
+        relative = np.mod(end - end[0], 1.0)
+        np.testing.assert_allclose(relative, [0.0, 0.0, 0.5, 0.5],
+                                   atol=1e-12)
 
 
 def test_a_stride_adjustment_in_a_gait_blend_ends_with_it():

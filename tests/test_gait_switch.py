@@ -19,17 +19,22 @@ from cpg_drake.control.gait_switch import (PhaseShifts, SwitchCost,
 from cpg_drake.control.supervisor import HoldForGaitBlend
 from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.cpg.kernel import BlendFields, TargetsLayout
-from cpg_drake.cpg.phase_coupling import GaitPhase, WrapCycles
+from cpg_drake.cpg.phase_coupling import (GaitPhase, LeastShiftOffsets,
+                                          WrapCycles)
 from cpg_drake.robot.klibrary import LoadKLibrary
 
 TROT = GAITS["trot"].phase_offsets
 PRONK = GAITS["pronk"].phase_offsets
 
 
-def _Pair(a, b, blend_s=0.4):
+# The shifts the commander blends by default (``CpgConfig.gait_offsets``).
+COMMANDER_LEAST_SHIFT = CpgConfig().gait_offsets == "least_shift"
+
+
+def _Pair(a, b, blend_s=0.4, least_shift=False):
     la, lb = LoadKLibrary(a), LoadKLibrary(b)
     return (GAITS[a].phase_offsets, GAITS[b].phase_offsets, la.duty_factor,
-            lb.duty_factor, la.period, lb.period, blend_s)
+            lb.duty_factor, la.period, lb.period, blend_s, least_shift)
 
 
 def test_shifts_are_the_shortest_way_round_the_cycle():
@@ -39,6 +44,49 @@ def test_shifts_are_the_shortest_way_round_the_cycle():
                                [0.0, 0.0, -0.5, -0.5])
     np.testing.assert_allclose(PhaseShifts(TROT, GAITS["walk"].phase_offsets),
                                [0.0, 0.0, -0.25, -0.25])
+
+
+def _LeastShiftByBruteForce(current, new, n=20001):
+    """The oracle: the smallest largest move over a fine grid of common
+    rotations (each leg the shortest way round)."""
+    a = np.linspace(-0.5, 0.5, n)
+    d = np.asarray(new, float) - np.asarray(current, float)
+    moves = np.mod(d[None, :] + a[:, None] + 0.5, 1.0) - 0.5
+    return float(np.abs(moves).max(axis=1).min())
+
+
+def test_the_least_shift_rotation_is_the_minimax_one():
+    rng = np.random.default_rng(3)
+    names = list(GAITS)
+    cases = [(GAITS[a].phase_offsets, GAITS[b].phase_offsets)
+             for a in names for b in names if a != b]
+    cases += [(rng.uniform(-2, 2, 4), rng.uniform(0, 1, 4))
+              for _ in range(200)]
+    for current, new in cases:
+        turned = LeastShiftOffsets(current, new)
+        moves = turned - np.asarray(current, float)
+        assert np.abs(moves).max() <= _LeastShiftByBruteForce(
+            current, new) + 1e-4
+        # A common rotation: the new gait's phase relations are kept.
+        relative = WrapCycles((turned - turned[0]) -
+                              (np.asarray(new) - new[0]))
+        np.testing.assert_allclose(relative, 0.0, atol=1e-9)
+        # The same moves whatever common phase the legs are at now.
+        np.testing.assert_allclose(
+            LeastShiftOffsets(np.asarray(current) + 0.37, new) -
+            (np.asarray(current) + 0.37), moves, atol=1e-9)
+
+
+def test_least_shift_moves_every_leg_a_quarter_from_trot_to_bound():
+    moves = PhaseShifts(TROT, GAITS["bound"].phase_offsets, least_shift=True)
+    np.testing.assert_allclose(np.abs(moves), 0.25)
+    np.testing.assert_allclose(
+        np.abs(PhaseShifts(TROT, GAITS["bound"].phase_offsets)),
+        [0.0, 0.5, 0.0, 0.5])
+    # Jump (.25, .25, 0, 0) to bound: an eighth of a cycle, not half.
+    moves = PhaseShifts(GAITS["jump"].phase_offsets,
+                        GAITS["bound"].phase_offsets, least_shift=True)
+    np.testing.assert_allclose(np.abs(moves), 0.125)
 
 
 def test_the_common_phase_is_each_legs_phase_less_its_offset():
@@ -64,15 +112,16 @@ def test_trot_to_pronk_starts_with_both_shifting_legs_mid_swing_mid_blend():
     assert SwitchCost(expected + 0.5, *pair) == pytest.approx(0.5)
 
 
+@pytest.mark.parametrize("least_shift", [False, True])
 @pytest.mark.parametrize("a", list(GAITS))
-def test_the_candidates_are_the_least_cost_phases(a):
+def test_the_candidates_are_the_least_cost_phases(a, least_shift):
     """J is piecewise linear: its least value on a fine grid is never
     below the candidates' (which are on its breakpoints); no candidates
     only where J is the same at every phase."""
     for b in GAITS:
         if a == b:
             continue
-        pair = _Pair(a, b)
+        pair = _Pair(a, b, least_shift=least_shift)
         phases = SwitchPhases(*pair)
         grid = [SwitchCost(p, *pair) for p in np.linspace(0, 1, 2001)]
         if phases.size == 0:
@@ -159,7 +208,8 @@ def _OffsetBlendStart(commander, context):
 
 
 def test_a_gait_command_at_its_switch_phase_is_taken_in_at_once():
-    start = SwitchPhases(*_Pair("trot", "pronk"))[0]
+    start = SwitchPhases(*_Pair("trot", "pronk",
+                                least_shift=COMMANDER_LEAST_SHIFT))[0]
     simulator, commander, context = _PhaseCommander(
         np.mod(np.add(TROT, start), 1.0),
         [CommandEvent(time_s=0.5, gait="pronk")])
@@ -174,7 +224,8 @@ def test_a_gait_command_waits_at_most_one_old_period():
     """The phases held away from the switch phase: the trot and its speed
     run on until one trot period (0.5 s) after the command, then the pronk
     and the command's speed blend in from that check."""
-    start = SwitchPhases(*_Pair("trot", "pronk"))[0]
+    start = SwitchPhases(*_Pair("trot", "pronk",
+                                least_shift=COMMANDER_LEAST_SHIFT))[0]
     simulator, commander, context = _PhaseCommander(
         np.mod(np.add(TROT, start + 0.5), 1.0),
         [CommandEvent(time_s=0.5, gait="pronk", speed_mps=0.6)])
@@ -192,7 +243,8 @@ def test_a_gait_command_waits_at_most_one_old_period():
 
 def test_immediate_switch_takes_the_command_in_at_its_time():
     config = CpgConfig(gait_switch="immediate")
-    start = SwitchPhases(*_Pair("trot", "pronk"))[0]
+    start = SwitchPhases(*_Pair("trot", "pronk",
+                                least_shift=COMMANDER_LEAST_SHIFT))[0]
     simulator, commander, context = _PhaseCommander(
         np.mod(np.add(TROT, start + 0.5), 1.0),
         [CommandEvent(time_s=0.5, gait="pronk")], config)
@@ -237,7 +289,8 @@ def test_the_cpg_alone_switches_at_the_closed_form_moment():
     the units take the pronk's signs in one step after it."""
     from cpg_drake.control.controller import AddCpgController
     config = CpgConfig(gait_switch="phase")
-    start = SwitchPhases(*_Pair("trot", "pronk"))[0]
+    start = SwitchPhases(*_Pair("trot", "pronk",
+                                least_shift=COMMANDER_LEAST_SHIFT))[0]
     moment = 1.0 + 0.5 * start
     check = round(moment / 0.01) * 0.01
     builder = DiagramBuilder()

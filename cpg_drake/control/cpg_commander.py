@@ -14,6 +14,9 @@ the supervisor's stride adjustment changes:
 * a speed command: the coefficients, over ``CpgConfig.transition_s``;
 * a gait command: network, leg offsets, period and coefficients, over
   ``gait_transition_s`` (a stride adjustment in that blend ends with it);
+  the leg offsets are the new gait's Table I ones or, with
+  ``gait_offsets: least_shift``, those turned by the common rotation that
+  moves the legs least (``cpg_drake.cpg.phase_coupling.LeastShiftOffsets``);
 * a stride adjustment: the coefficients, over ``HeadingConfig.transition_s``
   (passed as ``stride_transition_s``).
 
@@ -46,9 +49,9 @@ from cpg_drake.control.gait_switch import SwitchNow, SwitchPhases
 from cpg_drake.cpg.gaits import GAITS, GetGait
 from cpg_drake.cpg.hopf import HopfParams, ReflexRate
 from cpg_drake.cpg.params import (CpgParams, MakeTargets, NeuronSigns,
-                                  PackNetwork, Retarget, StackedCoefficients,
-                                  WithSigns)
-from cpg_drake.cpg.phase_coupling import GaitPhase
+                                  OffsetsAt, PackNetwork, Retarget,
+                                  StackedCoefficients, WithSigns)
+from cpg_drake.cpg.phase_coupling import GaitPhase, LeastShiftOffsets
 from cpg_drake.cpg.shipped_networks import LoadGaitNetwork
 from cpg_drake.robot.klibrary import GAIT_MOTIONS, KLibrary, LoadKLibrary
 from cpg_drake.robot.model import JOINT_TYPES
@@ -64,6 +67,9 @@ _ONCE = 1e9
 
 # The CPG models a scenario can run (``CpgConfig.model``).
 CPG_MODELS = ("tran2009", "hopf")
+
+# The leg offsets a gait command blends to (``CpgConfig.gait_offsets``).
+GAIT_OFFSETS = ("table", "least_shift")
 
 # When a gait command is taken in (``CpgConfig.gait_switch``).
 GAIT_SWITCHES = ("immediate", "phase")
@@ -136,6 +142,17 @@ class CpgConfig:
     gait_switch_check_s: float = Field(0.01, "with gait_switch: phase, how "
                                        "often a pending gait command "
                                        "checks the legs' phases", gt=0)
+    # Measured over the 150 runs of the transition matrix (docs/gaits.md):
+    # turned, the transition time of the runs that pass both ways falls
+    # from 0.59 to 0.24 s (46 shorter, 9 longer) and 120 pass against 116.
+    gait_offsets: str = Field(
+        "least_shift", "the leg offsets a gait command blends to: the new gait's "
+        "Table I offsets, each leg the shortest way round (table), or "
+        "those turned by the common rotation that makes the legs' largest "
+        "move least (least_shift: the same phase relations; trot to bound "
+        "moves every leg a quarter cycle instead of two legs half a cycle; "
+        "cpg_drake.cpg.phase_coupling.LeastShiftOffsets)",
+        choices=GAIT_OFFSETS)
     startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
                              "to speed_mps", ge=0)
     # Off by default: the default controller's trot and walk (and every
@@ -248,7 +265,8 @@ def GaitSwitchPhases(config: CpgConfig, old: KLibrary,
     return SwitchPhases(GetGait(old.gait).phase_offsets,
                         GetGait(new.gait).phase_offsets, old.duty_factor,
                         new.duty_factor, old.period, new.period,
-                        config.gait_transition_s)
+                        config.gait_transition_s,
+                        least_shift=config.gait_offsets == "least_shift")
 
 
 def PhaseChecksFrom(config: CpgConfig, commands) -> typing.Optional[float]:
@@ -507,6 +525,9 @@ class CpgCommander(LeafSystem):
             gait = new_gait
             network = PackNetwork(self._networks[gait], library.period)
             offsets = GetGait(gait).phase_offsets
+            if c.gait_offsets == "least_shift":
+                offsets = LeastShiftOffsets(OffsetsAt(targets[0], t),
+                                            offsets)
             a, b = self._Coefficients(gait, stride, difference)
             targets = [Retarget(P, t, c.gait_transition_s,
                                 StackedCoefficients(a[k], b[k]), offsets,

@@ -4,7 +4,9 @@ legs' phases (``CpgConfig.gait_switch``, issue 14).
 A gait change blends each leg's phase offset f_i from the old gait's to the
 new one's, the shortest way round the cycle (``Retarget``), by
 Δ_i = wrap(f_new,i - f_old,i) in [-1/2, 1/2), over the blend time D with
-the smoothstep 3u² - 2u³: leg i's phase rate is ω + 2π ḟ_i, so a shifting
+the smoothstep 3u² - 2u³ (with ``CpgConfig.gait_offsets: least_shift``
+the new offsets are first turned by the common rotation that makes the
+largest |Δ_i| least, ``LeastShiftOffsets``): leg i's phase rate is ω + 2π ḟ_i, so a shifting
 leg runs up to 1.5 Δ_i / D cycles per second faster or slower than the
 others, fastest at the middle of the blend. A leg that shifts in stance
 drags its foot on the ground at another speed than the body's (a retarded
@@ -39,7 +41,7 @@ import typing
 
 import numpy as np
 
-from cpg_drake.cpg.phase_coupling import WrapCycles
+from cpg_drake.cpg.phase_coupling import LeastShiftOffsets, WrapCycles
 
 # ∫ smoothstep over the first half of a blend, as a fraction of it: the
 # share of the new period in the common phase's advance until mid-blend.
@@ -49,19 +51,24 @@ _HALF_BLEND_NEW_SHARE = 3.0 / 16.0
 _COST_TOLERANCE = 1e-9
 
 
-def PhaseShifts(old_offsets, new_offsets) -> np.ndarray:
+def PhaseShifts(old_offsets, new_offsets,
+                least_shift: bool = False) -> np.ndarray:
     """Δ_i: the offset change each leg makes in a gait blend, the shortest
-    way round the cycle (as ``Retarget``), fractions of a cycle."""
-    return WrapCycles(np.asarray(new_offsets, float) - np.asarray(old_offsets,
-                                                              float))
+    way round the cycle (as ``Retarget``), fractions of a cycle; with
+    ``least_shift``, to the new offsets turned by the common rotation the
+    commander takes (``CpgConfig.gait_offsets``, ``LeastShiftOffsets``)."""
+    old = np.asarray(old_offsets, float)
+    if least_shift:
+        return LeastShiftOffsets(old, new_offsets) - old
+    return WrapCycles(np.asarray(new_offsets, float) - old)
 
 
 def _MidBlendOffsets(old_offsets, new_offsets, old_duty, new_duty,
-                     old_period, new_period, blend_s):
+                     old_period, new_period, blend_s, least_shift=False):
     """(Δ_i, f_old,i + A + Δ_i / 2 - m): each leg's shift and its phase at
     mid-blend, less the middle of the swing, for a common phase 0."""
     old = np.asarray(old_offsets, float)
-    shifts = PhaseShifts(old, new_offsets)
+    shifts = PhaseShifts(old, new_offsets, least_shift)
     advance = 0.5 * blend_s * ((1.0 - _HALF_BLEND_NEW_SHARE) / old_period +
                                _HALF_BLEND_NEW_SHARE / new_period)
     middle = 0.5 * (1.0 + 0.5 * (old_duty + new_duty))
@@ -70,20 +77,23 @@ def _MidBlendOffsets(old_offsets, new_offsets, old_duty, new_duty,
 
 def SwitchCost(common_phase: float, old_offsets, new_offsets,
                old_duty: float, new_duty: float, old_period: float,
-               new_period: float, blend_s: float) -> float:
+               new_period: float, blend_s: float,
+               least_shift: bool = False) -> float:
     """J of a blend started at ``common_phase`` (see the module)."""
     shifts, lag = _MidBlendOffsets(old_offsets, new_offsets, old_duty,
-                                   new_duty, old_period, new_period, blend_s)
+                                   new_duty, old_period, new_period, blend_s,
+                                   least_shift)
     return float(np.sum(np.abs(shifts) * np.abs(WrapCycles(common_phase + lag))))
 
 
 def SwitchPhases(old_offsets, new_offsets, old_duty: float,
                  new_duty: float, old_period: float, new_period: float,
-                 blend_s: float) -> np.ndarray:
+                 blend_s: float, least_shift: bool = False) -> np.ndarray:
     """The common phases in [0, 1) at which a blend may start: those of
     least J (see the module), sorted; empty if no leg shifts."""
     shifts, lag = _MidBlendOffsets(old_offsets, new_offsets, old_duty,
-                                   new_duty, old_period, new_period, blend_s)
+                                   new_duty, old_period, new_period, blend_s,
+                                   least_shift)
     moving = np.abs(shifts) > 0.0
     if not np.any(moving):
         return np.zeros(0)

@@ -202,6 +202,13 @@ def Retarget(targets: np.ndarray, t: float, duration: float,
     return kernel.PackTargets(*header, *blocks)
 
 
+def OffsetsAt(targets: np.ndarray, t: float) -> np.ndarray:
+    """The leg offsets (fractions of T) a targets vector holds at time t."""
+    value, _, _ = kernel.BlendAt(targets, kernel.TargetsLayout(targets).offsets,
+                                 t)
+    return value
+
+
 def WithSigns(targets: np.ndarray, signs) -> np.ndarray:
     """``targets`` with the neuron gains' signs s_i replaced."""
     out = np.array(targets, dtype=float)

@@ -32,6 +32,41 @@ def WrapCycles(x):
     return np.mod(np.asarray(x, dtype=float) + 0.5, 1.0) - 0.5
 
 
+def LeastShiftOffsets(current, new) -> np.ndarray:
+    """The new gait's leg offsets (cycles) turned by the common rotation a
+    that makes the legs' largest move from ``current`` least, each leg
+    going the shortest way round: min over a of max_i |wrap(new_i + a -
+    current_i)|, ties broken by the smaller sum of squares, then by the
+    smaller net move |Σ_i m_i| (the gait's clock moved least), then by
+    the moves in leg order (LF retarded first), so that the moves do not
+    depend on the legs' common phase. A common rotation leaves the gait's
+    phase relations as they are: it only moves its clock.
+
+    Trot to bound by the table's offsets moves two legs half a cycle and
+    two not at all; turned by a quarter cycle, every leg moves a quarter.
+    The returned offsets are ``current`` plus the moves, so a blend from
+    ``current`` to them takes those moves."""
+    current = np.asarray(current, dtype=float)
+    d = np.asarray(new, dtype=float) - current
+    # The minimax rotation puts -a at the centre of the shortest arc that
+    # holds every point d_i: the complement of the widest gap between
+    # them round the circle (several gaps may be widest).
+    points = np.sort(np.mod(d, 1.0))
+    gaps = np.diff(np.concatenate([points, points[:1] + 1.0]))
+    best = None
+    for k in np.flatnonzero(gaps >= gaps.max() - 1e-12):
+        start = points[(k + 1) % points.size]
+        a = float(WrapCycles(-(start + 0.5 * (1.0 - gaps[k]))))
+        moves = WrapCycles(d + a)
+        key = (round(float(np.max(np.abs(moves))), 9),
+               round(float(np.sum(moves ** 2)), 9),
+               round(abs(float(np.sum(moves))), 9),
+               tuple(np.round(moves, 9)))
+        if best is None or key < best[0]:
+            best = (key, moves)
+    return current + best[1]
+
+
 def CommonPhase(relative_rad):
     """The gait's common phase (rad): the circular mean over the legs
     (axis 0) of their phases relative to the gait, ψ_i - 2π f_i; (4,) or
