@@ -146,12 +146,14 @@ class CpgConfig:
     # turned, the transition time of the runs that pass both ways falls
     # from 0.59 to 0.24 s (46 shorter, 9 longer) and 120 pass against 116.
     gait_offsets: str = Field(
-        "least_shift", "the leg offsets a gait command blends to: the new gait's "
-        "Table I offsets, each leg the shortest way round (table), or "
+        "least_shift", "the leg offsets a gait command blends to: the "
+        "new gait's Table I offsets, each leg the shortest way round (table), or "
         "those turned by the common rotation that makes the legs' largest "
         "move least (least_shift: the same phase relations; trot to bound "
         "moves every leg a quarter cycle instead of two legs half a cycle; "
-        "cpg_drake.cpg.phase_coupling.LeastShiftOffsets)",
+        "cpg_drake.cpg.phase_coupling.LeastShiftOffsets; the Hopf "
+        "oscillators couple relative phases only, so either is the same "
+        "to them)",
         choices=GAIT_OFFSETS)
     startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
                              "to speed_mps", ge=0)
