@@ -129,16 +129,43 @@ def test_run_time_speed_change_is_continuous():
     assert np.polyfit(tt[late], pose[0][late], 1)[0] > 0.7   # speeding up
 
 
-def test_run_time_gait_change_is_continuous():
-    s = WithFields(_Short("gait_change", 4.0, change_at=1.5), _NO_REFLEXES)
+# Every reflex and foot-offset module off: the CPG alone drives the legs.
+_NO_MODULES = {**_NO_REFLEXES, **{
+    f"reflexes.{m}.enabled": False
+    for m in ("posture", "foot_placement", "contact_phase", "stumble",
+              "yaw_stroke")}}
+
+
+def test_run_time_gait_change_blends_the_cpg_continuously():
+    """Trot to walk at 1.5 s with every module off: the network, offsets,
+    period and patterns blend C¹, so no 2 ms step of the commands is left
+    unexplained by their rate (measured: under 0.1 mrad)."""
+    s = WithFields(_Short("gait_change", 4.0, change_at=1.5), _NO_MODULES)
     s.output.log_period_s = 0.002
     result = RunScenario(s)
     commander = result.built.commander
     assert commander.Gait(commander.GetMyContextFromRoot(
         result.simulator.get_context())) == "walk"
     t, unexplained = _UnexplainedCommandSteps(result.logs)
-    steady = unexplained[(t > 1.0) & (t < 1.5)].max()
-    assert unexplained[t > 1.5].max() < max(2 * steady, 1e-3)
+    assert unexplained[t > 1.5].max() < 1e-3
+    assert not result.metrics["fell"], result.metrics["failure_reason"]
+
+
+def test_run_time_gait_change_with_the_modules_is_continuous():
+    """The same change with the default controller's modules, judged as the
+    transition matrix judges it (scripts/gait_transitions.py): the blend
+    and 0.5 s after it, against twice the larger of the two gaits' own
+    steady steps (the modules' offsets make steps of their own: the
+    walk's stumble correction, 0.024 rad in this run's last second)."""
+    s = WithFields(_Short("gait_change", 4.0, change_at=1.5), _NO_REFLEXES)
+    s.output.log_period_s = 0.002
+    result = RunScenario(s)
+    blend = s.cpg.gait_transition_s
+    t, unexplained = _UnexplainedCommandSteps(result.logs)
+    steady = max(unexplained[(t > 0.5) & (t <= 1.5)].max(),
+                 unexplained[t > t[-1] - 1.0].max())
+    window = (t > 1.5) & (t <= 1.5 + blend + 0.5)
+    assert unexplained[window].max() < 2 * steady
     assert not result.metrics["fell"], result.metrics["failure_reason"]
 
 
