@@ -28,7 +28,7 @@ PRONK = GAITS["pronk"].phase_offsets
 
 
 # The shifts the commander blends by default (``CpgConfig.gait_offsets``).
-COMMANDER_LEAST_SHIFT = CpgConfig().gait_offsets == "least_shift"
+COMMANDER_LEAST_SHIFT = CpgConfig().least_shift
 
 
 def _Pair(a, b, blend_s=0.4, least_shift=False):

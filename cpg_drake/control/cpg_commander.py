@@ -147,8 +147,8 @@ class CpgConfig:
     # from 0.59 to 0.24 s (46 shorter, 9 longer) and 120 pass against 116.
     gait_offsets: str = Field(
         "least_shift", "the leg offsets a gait command blends to: the "
-        "new gait's Table I offsets, each leg the shortest way round (table), or "
-        "those turned by the common rotation that makes the legs' largest "
+        "new gait's Table I offsets, each leg the shortest way round "
+        "(table), or those turned by the common rotation that makes the legs' largest "
         "move least (least_shift: the same phase relations; trot to bound "
         "moves every leg a quarter cycle instead of two legs half a cycle; "
         "cpg_drake.cpg.phase_coupling.LeastShiftOffsets; the Hopf "
@@ -170,6 +170,12 @@ class CpgConfig:
                                       "the paper)")
     hopf: HopfConfig = Field(factory=HopfConfig, doc="the Hopf oscillators "
                              "(with model: hopf)")
+
+    @property
+    def least_shift(self) -> bool:
+        """Whether a gait command turns the new offsets to move the legs
+        least (``gait_offsets: least_shift``)."""
+        return self.gait_offsets == "least_shift"
 
     def Validate(self, prefix: str = "cpg") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``);
@@ -268,7 +274,7 @@ def GaitSwitchPhases(config: CpgConfig, old: KLibrary,
                         GetGait(new.gait).phase_offsets, old.duty_factor,
                         new.duty_factor, old.period, new.period,
                         config.gait_transition_s,
-                        least_shift=config.gait_offsets == "least_shift")
+                        least_shift=config.least_shift)
 
 
 def PhaseChecksFrom(config: CpgConfig, commands) -> typing.Optional[float]:
@@ -527,7 +533,7 @@ class CpgCommander(LeafSystem):
             gait = new_gait
             network = PackNetwork(self._networks[gait], library.period)
             offsets = GetGait(gait).phase_offsets
-            if c.gait_offsets == "least_shift":
+            if c.least_shift:
                 offsets = LeastShiftOffsets(OffsetsAt(targets[0], t),
                                             offsets)
             a, b = self._Coefficients(gait, stride, difference)

@@ -6,8 +6,8 @@ new one's, the shortest way round the cycle (``Retarget``), by
 Δ_i = wrap(f_new,i - f_old,i) in [-1/2, 1/2), over the blend time D with
 the smoothstep 3u² - 2u³ (with ``CpgConfig.gait_offsets: least_shift``
 the new offsets are first turned by the common rotation that makes the
-largest |Δ_i| least, ``LeastShiftOffsets``): leg i's phase rate is ω + 2π ḟ_i, so a shifting
-leg runs up to 1.5 Δ_i / D cycles per second faster or slower than the
+largest |Δ_i| least, ``LeastShiftOffsets``): leg i's phase rate is
+ω + 2π ḟ_i, so a shifting leg runs up to 1.5 Δ_i / D cycles per second faster or slower than the
 others, fastest at the middle of the blend. A leg that shifts in stance
 drags its foot on the ground at another speed than the body's (a retarded
 stance leg brakes, an advanced one shoves); a leg that shifts in swing or

@@ -204,8 +204,8 @@ def Retarget(targets: np.ndarray, t: float, duration: float,
 
 def OffsetsAt(targets: np.ndarray, t: float) -> np.ndarray:
     """The leg offsets (fractions of T) a targets vector holds at time t."""
-    value, _, _ = kernel.BlendAt(targets, kernel.TargetsLayout(targets).offsets,
-                                 t)
+    layout = kernel.TargetsLayout(targets)
+    value, _, _ = kernel.BlendAt(targets, layout.offsets, t)
     return value
 
 
