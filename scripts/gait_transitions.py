@@ -23,15 +23,15 @@ command. Runs are one after the other in this process, or with
 ``--workers N`` on N local processes (the sweeps' pool: a run that
 crashes fails alone; the workers' output goes to DIR/workers.log).
 
-Judged per pair, after the switch: no fall; the joint commands continuous
-(the largest step |Δq - q̇ Δt| between 2 ms log samples from the switch
-to 1.5 s after it under twice the largest one of the steady gaits,
-in the second before the switch and the run's last second: the check
-tests/test_walking.py makes for the trot-to-walk change, with the
-reflexes on); and the
-transition time: from the switch until the forward speed (over one second)
-is within 25% of the command and stays there to the end of the run (None:
-not recovered). A pair succeeds with no fall, continuous commands and the
+Judged per pair by the library's gait-change criteria (``criteria.
+gait_change_*``, cpg_drake/simulation/metrics.py, which every run with a
+gait command is judged by): no fall; the joint commands continuous (the
+largest step |Δq - q̇ Δt| between 2 ms log samples from the switch to
+1.5 s after it under twice the largest one of the steady gaits, in the
+second before the switch and the run's last second); and the transition
+time: from the switch until the forward speed (over one second) is within
+25% of the command and stays there to the end of the run (None: not
+recovered). A pair succeeds with no fall, continuous commands and the
 speed recovered within 2 s.
 
 One switch time is one sample of the old gait's phase at the command, and
@@ -59,6 +59,8 @@ import yaml
 from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.resources import LoadPreset
 from cpg_drake.simulation.fields import MergeInto
+from cpg_drake.simulation.metrics import GaitChangeMetrics
+from cpg_drake.simulation.scenarios import LoadScenario
 from cpg_drake.studies.validate import WilsonInterval
 
 LOG_PERIOD_S = 0.002
@@ -82,54 +84,26 @@ def Text(a, b, speed, switch, duration, controller,
     return yaml.safe_dump(data, default_flow_style=True)
 
 
-def Judge(logs, metrics, speed, switch, blend_s: float = 1.0) -> dict:
-    t = logs["t"]
-    q, v = logs["joint_command"][:16], logs["joint_command"][16:]
-    predicted = 0.5 * (v[:, 1:] + v[:, :-1]) * np.diff(t)
-    unexplained = np.max(np.abs(np.diff(q, axis=1) - predicted), axis=0)
-    tt = t[1:]
-    # The reference: the steady steps of both gaits (the second before the
-    # switch and the run's last second: the reflexes' offsets make steps
-    # of their own, larger in some gaits); judged: the blend and 0.5 s
-    # after it.
-    before = unexplained[(tt > switch - 1.0) & (tt <= switch)]
-    late = unexplained[(tt > tt[-1] - 1.0) & (tt > switch + blend_s + 0.5)]
-    after = unexplained[(tt > switch) & (tt <= switch + blend_s + 0.5)]
-    steady = max([float(w.max()) for w in (before, late) if w.size],
-                 default=0.0)
-    jump = float(after.max()) if after.size else 0.0
-    continuous = bool(jump < max(2 * steady, 1e-3))
-    x = logs["body_pose_rpy"][0]
-    window = int(round(1.0 / LOG_PERIOD_S))
-    recovered = None
-    if t.size > window and not metrics["fell"]:
-        v_mean = (x[window:] - x[:-window]) / (t[window:] - t[:-window])
-        t_mid = t[window:]                  # the window's end
-        ok = np.abs(v_mean - speed) <= 0.25 * speed
-        after_switch = t_mid >= switch
-        bad = np.nonzero(after_switch & ~ok)[0]
-        if not ok[after_switch].size:
-            recovered = None
-        elif bad.size == 0:
-            recovered = 0.0
-        elif bad[-1] + 1 < t_mid.size:
-            recovered = float(t_mid[bad[-1] + 1] - switch)
+def Judge(logs, metrics, scenario) -> dict:
+    """The pair's outcome from its run's logs, by the library's gait-change
+    criteria (``criteria.gait_change_*``, ``GaitChangeMetrics``)."""
+    c = scenario.criteria
+    change = GaitChangeMetrics(scenario, logs)[0]
+    switch = change["time_s"]
+    steady = change["steady_step"] or 0.0
+    jump = change["command_step"] or 0.0
+    continuous = bool(jump < max(c.gait_change_step_ratio * steady, 1e-3))
+    recovered = None if metrics["fell"] else change["speed_recovery_s"]
     fell_after = (float(metrics["sim_time_s"]) - switch
                   if metrics["fell"] else None)
-    # When the new gait was taken in (the logged k vector's gait changes).
-    taken_in = None
-    if "k_vector" in logs:
-        gait = logs["k_vector"][0]
-        changed = np.nonzero((t >= switch - 1e-9) & (gait != gait[0]))[0]
-        if changed.size:
-            taken_in = float(t[changed[0]] - switch)
     return {"fell": bool(metrics["fell"]), "fell_after_switch_s": fell_after,
             "failure_reason": metrics["failure_reason"],
             "continuous": continuous, "command_step_after": jump,
-            "taken_in_after_s": taken_in,
+            "taken_in_after_s": change["taken_in_after_s"],
             "command_step_steady": steady, "transition_time_s": recovered,
             "success": bool(not metrics["fell"] and continuous and
-                            recovered is not None and recovered <= 2.0)}
+                            recovered is not None and
+                            recovered <= c.gait_change_recovery_s)}
 
 
 def RunDir(a, b, switch, args) -> Path:
@@ -148,7 +122,9 @@ def KeptRow(a, b, switch, args):
     if args.rejudge and (run_dir / "logs.npz").exists():
         logs = dict(np.load(run_dir / "logs.npz"))
         m = json.loads((run_dir / "metrics.json").read_text())
-        row.update(Judge(logs, m, row["speed_mps"], row["switch_s"]))
+        scenario = LoadScenario(
+            scenario_text=(run_dir / "scenario.yaml").read_text())
+        row.update(Judge(logs, m, scenario))
         row.pop("command_step_before", None)
         path.write_text(json.dumps(row, indent=1))
     return row
@@ -165,7 +141,9 @@ def PairRow(a, b, switch, args, logs, metrics) -> dict:
                     "success": False,
                     "failure_reason": metrics.get("failure_reason")})
     else:
-        row.update(Judge(logs, metrics, args.speed, switch))
+        row.update(Judge(logs, metrics, LoadScenario(scenario_text=Text(
+            a, b, args.speed, switch, args.duration, args.controller,
+            args.gait_switch, args.overrides))))
     row["distance_m"] = metrics.get("distance_m")
     run_dir = RunDir(a, b, switch, args)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -7,8 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from cpg_drake.control.commands import GaitIndex
 from cpg_drake.simulation.metrics import (CommandedDistance, CommandedSpeed,
-                                          ComputeMetrics, Criteria)
+                                          ComputeMetrics, Criteria,
+                                          GaitChanges,
+                                          UnexplainedCommandSteps)
 from cpg_drake.simulation.scenarios import LoadScenario
 
 
@@ -96,3 +99,110 @@ def test_drift_is_not_judged_before_the_robot_has_walked():
     m, checks, notes = _Judge(s, _Logs(t, 0.01 * t))
     assert checks["lateral_drift"] is None
     assert checks["progress"] is None        # nothing commanded yet
+
+
+# Gait changes: a trot at 0.5 m/s, a walk commanded at 4 s, 8 s simulated.
+_CHANGE = "{speed_mps: 0.5, duration_s: 8.0, commands: [{time_s: 4.0, gait: walk}]}"
+
+
+def _ChangeLogs(t, v, jump_at=None):
+    """Logs of a run at forward speed v(t) (after the start-up ramp) whose
+    16 joint commands are a sinusoid with its exact rate, plus a step of
+    0.05 rad at ``jump_at``; a k vector that takes the walk in at 4 s."""
+    s = LoadScenario(scenario_text=_CHANGE)
+    speed = np.where(t < s.cpg.startup_s, CommandedSpeed(s, t), v)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) *
+                                         np.diff(t))])
+    logs = _Logs(t, x)
+    q = np.tile(0.2 * np.sin(2 * np.pi * 2.0 * t), (16, 1))
+    qd = np.tile(0.2 * 2 * np.pi * 2.0 * np.cos(2 * np.pi * 2.0 * t),
+                 (16, 1))
+    if jump_at is not None:
+        q[:, t >= jump_at] += 0.05
+    logs["joint_command"] = np.vstack([q, qd])
+    logs["k_vector"] = np.zeros((4, t.size))
+    logs["k_vector"][0] = np.where(t >= 4.0, GaitIndex("walk"),
+                                   GaitIndex("trot"))
+    return s, logs
+
+
+def _CommandStepsOracle(t, q, qd):
+    dq = np.diff(q, axis=1) - 0.5 * (qd[:, 1:] + qd[:, :-1]) * np.diff(t)
+    return np.abs(dq).max(axis=0)
+
+
+def test_unexplained_command_steps_find_a_jump_and_nothing_else():
+    t = np.arange(0.0, 8.0 + 1e-9, 0.002)
+    s, logs = _ChangeLogs(t, 0.5 + 0 * t, jump_at=4.5)
+    tt, steps = UnexplainedCommandSteps(logs)
+    q, qd = logs["joint_command"][:16], logs["joint_command"][16:]
+    np.testing.assert_allclose(steps, _CommandStepsOracle(t, q, qd))
+    assert steps[np.argmin(np.abs(tt - 4.5))] == pytest.approx(0.05, abs=1e-4)
+    assert np.max(np.delete(steps, np.argmin(np.abs(tt - 4.5)))) < 1e-4
+
+
+def test_a_gait_change_at_the_commanded_speed_is_judged_a_success():
+    t = np.arange(0.0, 8.0 + 1e-9, 0.002)
+    s, logs = _ChangeLogs(t, 0.5 + 0 * t)
+    m, checks, notes = _Judge(s, logs)
+    (change,) = m["gait_changes"]
+    assert (change["from"], change["to"], change["time_s"]) == ("trot",
+                                                                "walk", 4.0)
+    assert change["speed_recovery_s"] == 0.0
+    assert change["taken_in_after_s"] == pytest.approx(0.0, abs=1e-9)
+    assert checks["gait_change_0_continuous"] is True
+    assert checks["gait_change_0_speed_recovered"] is True
+
+
+def test_a_jump_in_the_commands_after_a_gait_change_fails_it():
+    t = np.arange(0.0, 8.0 + 1e-9, 0.002)
+    s, logs = _ChangeLogs(t, 0.5 + 0 * t, jump_at=4.5)
+    m, checks, notes = _Judge(s, logs)
+    assert checks["gait_change_0_continuous"] is False
+    assert "largest joint-command step 0.0500 rad >= 0.0010" in \
+        notes["gait_change_0_continuous"]
+    # Outside the 1.5 s window it is not the change's.
+    s, logs = _ChangeLogs(t, 0.5 + 0 * t, jump_at=5.7)
+    m, checks, notes = _Judge(s, logs)
+    assert checks["gait_change_0_continuous"] is True
+
+
+@pytest.mark.parametrize("slow_s, recovered", [(1.0, True), (1.8, False)])
+def test_the_speed_must_be_back_in_its_band_within_two_seconds(slow_s,
+                                                               recovered):
+    """The robot stops for ``slow_s`` after the change, then walks at the
+    command again: the 1 s mean (window ending at each sample) is back
+    within 25% (0.125 m/s) once the stop's share of the window is under
+    25%, i.e. 0.75 s after the stop ends."""
+    t = np.arange(0.0, 8.0 + 1e-9, 0.002)
+    v = np.where((t >= 4.0) & (t < 4.0 + slow_s), 0.0, 0.5)
+    s, logs = _ChangeLogs(t, v)
+    m, checks, notes = _Judge(s, logs)
+    rec = m["gait_changes"][0]["speed_recovery_s"]
+    assert rec == pytest.approx(slow_s + 0.75, abs=0.005)
+    assert checks["gait_change_0_speed_recovered"] is recovered
+    if not recovered:
+        assert "only 2.55 s after it (allowed 2 s)" in \
+            notes["gait_change_0_speed_recovered"]
+
+
+def test_a_speed_that_never_comes_back_fails_and_a_short_run_is_not_judged():
+    t = np.arange(0.0, 8.0 + 1e-9, 0.002)
+    s, logs = _ChangeLogs(t, np.where(t >= 4.0, 0.2, 0.5))
+    m, checks, notes = _Judge(s, logs)
+    assert m["gait_changes"][0]["speed_recovery_s"] is None
+    assert checks["gait_change_0_speed_recovered"] is False
+    assert "not back within 25% of the command for good" in \
+        notes["gait_change_0_speed_recovered"]
+    short = t <= 5.0
+    s, logs = _ChangeLogs(t[short], np.where(t[short] >= 4.0, 0.2, 0.5))
+    m, checks, notes = _Judge(s, logs)
+    assert checks["gait_change_0_speed_recovered"] is None
+    assert "not judged" in notes["gait_change_0_speed_recovered"]
+
+
+def test_gait_changes_lists_only_commands_that_change_the_gait():
+    s = LoadScenario(scenario_text="{commands: [{time_s: 1, speed_mps: 0.8}, "
+                     "{time_s: 2, gait: trot}, {time_s: 3, gait: pace}, "
+                     "{time_s: 5, gait: walk}]}")
+    assert GaitChanges(s) == [(3.0, "trot", "pace"), (5.0, "pace", "walk")]

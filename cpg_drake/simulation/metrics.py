@@ -8,6 +8,8 @@ import typing
 import numpy as np
 
 from cpg_drake.config_fields import Field, ValidateFields
+from cpg_drake.control.commands import GaitIndex
+from cpg_drake.cpg.gaits import GetGait
 from cpg_drake.simulation.energy import CostOfTransport
 
 
@@ -36,6 +38,23 @@ class CriteriaConfig:
                                           "back under after a push", gt=0)
     push_recovery_time_s: float = Field(3.0, "time allowed for that after "
                                         "the push ends", gt=0)
+    check_gait_changes: bool = Field(True, "judge each run-time gait "
+                                     "change: continuous joint commands "
+                                     "and the speed recovered")
+    gait_change_window_s: float = Field(1.5, "how long after a gait "
+                                        "command its joint-command steps "
+                                        "are judged", gt=0)
+    gait_change_step_ratio: float = Field(
+        2.0, "largest |Δq - q̇Δt| in that window over the steady gaits' "
+        "largest (the second before the command and the last second "
+        "before the next change or the end)", unit="", gt=0)
+    gait_change_speed_band: float = Field(
+        0.25, "share of the commanded speed the 1 s mean forward speed "
+        "must be back within", unit="", gt=0)
+    gait_change_recovery_s: float = Field(
+        2.0, "time allowed after a gait command for that speed to be back "
+        "in the band and stay there until the next change or the end",
+        gt=0)
 
     def Validate(self, prefix: str = "criteria") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
@@ -132,6 +151,8 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
         "mean_body_height_m": float(np.mean(z)),
     })
     m.update(GaitMetrics(scenario, logs, k))
+    if scenario.commands:
+        m["gait_changes"] = GaitChangeMetrics(scenario, logs)
     recoveries = []
     limit = math.radians(scenario.criteria.push_recovery_roll_deg)
     for start, end in push_intervals:
@@ -153,6 +174,101 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
             np.abs(rpy[0][t >= push_intervals[0][0]])))) if t[-1] >= \
             push_intervals[0][0] else None
     return m
+
+
+def GaitChanges(scenario):
+    """(time (s), old gait, new gait) of each command that changes the
+    gait, in time order."""
+    changes, gait = [], GetGait(scenario.cpg.gait).name
+    for c in sorted(scenario.commands, key=lambda c: c.time_s):
+        if c.gait is not None and GetGait(c.gait).name != gait:
+            changes.append((float(c.time_s), gait, GetGait(c.gait).name))
+            gait = GetGait(c.gait).name
+    return changes
+
+
+def UnexplainedCommandSteps(logs):
+    """(t (n-1,), the largest |Δq - q̇Δt| over the 16 joint commands
+    between consecutive log samples, q̇Δt by the trapezoid): what the
+    commanded velocity does not explain. A jump in the commands shows up
+    here."""
+    t = logs["t"]
+    q, v = logs["joint_command"][:16], logs["joint_command"][16:]
+    predicted = 0.5 * (v[:, 1:] + v[:, :-1]) * np.diff(t)
+    return t[1:], np.max(np.abs(np.diff(q, axis=1) - predicted), axis=0)
+
+
+def SpeedRecovery(scenario, logs, t_command: float, t_end: float,
+                  band: float):
+    """When the 1 s mean forward speed (window ending at each sample) was
+    back within ``band`` × the commanded speed (at least 0.05 m/s) after
+    ``t_command`` for good, up to ``t_end``: s after the command (0: it
+    never left the band), or None (still out at ``t_end``, or no window
+    ends in [t_command, t_end))."""
+    t, x = logs["t"], logs["body_pose_rpy"][0]
+    if t.size < 3:
+        return None
+    window = max(1, int(round(1.0 / float(np.median(np.diff(t))))))
+    if t.size <= window:
+        return None
+    v_mean = (x[window:] - x[:-window]) / (t[window:] - t[:-window])
+    t_mid = t[window:]
+    commanded = CommandedSpeed(scenario, t_mid)
+    ok = np.abs(v_mean - commanded) <= np.maximum(band * np.abs(commanded),
+                                                  0.05)
+    judged = np.flatnonzero((t_mid >= t_command) & (t_mid < t_end))
+    if judged.size == 0:
+        return None
+    bad = judged[~ok[judged]]
+    if bad.size == 0:
+        return 0.0
+    if bad[-1] == judged[-1]:
+        return None
+    return float(t_mid[bad[-1] + 1] - t_command)
+
+
+def GaitChangeMetrics(scenario, logs) -> list:
+    """One entry per gait change (``GaitChanges``): the largest unexplained
+    joint-command step in the ``criteria.gait_change_window_s`` after the
+    command and the steady gaits' largest (the second before it and the
+    last second before the next change or the end, past that window), the
+    speed recovery (``SpeedRecovery``), and when the commander took the
+    new gait in (its logged k vector; later than the command with
+    ``cpg.gait_switch: phase``)."""
+    c = scenario.criteria
+    t = logs["t"]
+    changes = GaitChanges(scenario)
+    have_commands = "joint_command" in logs and t.size > 2
+    if have_commands:
+        tt, unexplained = UnexplainedCommandSteps(logs)
+    out = []
+    for n, (t_c, old, new) in enumerate(changes):
+        t_next = changes[n + 1][0] if n + 1 < len(changes) else np.inf
+        t_end = min(t_next, float(t[-1]))
+        entry = {"time_s": t_c, "from": old, "to": new,
+                 "command_step": None, "steady_step": None,
+                 "speed_recovery_s": SpeedRecovery(
+                     scenario, logs, t_c, t_end, c.gait_change_speed_band),
+                 "taken_in_after_s": None}
+        if have_commands:
+            after = unexplained[(tt > t_c) &
+                                (tt <= t_c + c.gait_change_window_s)]
+            before = unexplained[(tt > t_c - 1.0) & (tt <= t_c)]
+            late = unexplained[(tt > t_end - 1.0) & (tt <= t_end) &
+                               (tt > t_c + c.gait_change_window_s)]
+            entry["steady_step"] = max(
+                [float(w.max()) for w in (before, late) if w.size],
+                default=0.0)
+            entry["command_step"] = (float(after.max()) if after.size
+                                     else None)
+        if "k_vector" in logs:
+            gait = logs["k_vector"][0]
+            taken = np.flatnonzero((t >= t_c - 1e-9) & (t < t_next) &
+                                   (np.round(gait) == GaitIndex(new)))
+            if taken.size:
+                entry["taken_in_after_s"] = float(t[taken[0]] - t_c)
+        out.append(entry)
+    return out
 
 
 def GaitMetrics(scenario, logs, start: int = 0) -> dict:
@@ -268,4 +384,45 @@ def Criteria(scenario, metrics: dict, completed: bool):
                            + ("" if sim_time >= window else
                               f" (judged on the {sim_time - end:.2f} s "
                               f"simulated after it)"))
+    if c.check_gait_changes and not metrics["fell"]:
+        _GaitChangeChecks(c, metrics, checks, notes)
     return checks, notes
+
+
+def _GaitChangeChecks(c, metrics, checks, notes):
+    sim_time = metrics["sim_time_s"]
+    for n, g in enumerate(metrics.get("gait_changes", [])):
+        what = f"gait change {n} ({g['from']} to {g['to']} at {g['time_s']:g} s)"
+        if g["time_s"] >= sim_time:
+            continue  # the run ended before it
+        name = f"gait_change_{n}_continuous"
+        step, steady = g["command_step"], g["steady_step"]
+        if step is None:
+            checks[name] = None
+            notes[name] = f"{what}: not judged: no joint commands logged"
+        else:
+            limit = max(c.gait_change_step_ratio * steady, 1e-3)
+            checks[name] = bool(step < limit)
+            notes[name] = (f"{what}: largest joint-command step {step:.4f} "
+                           f"rad {'<' if checks[name] else '>='} {limit:.4f}"
+                           f" ({c.gait_change_step_ratio:g} x the steady "
+                           f"{steady:.4f})")
+        name = f"gait_change_{n}_speed_recovered"
+        rec = g["speed_recovery_s"]
+        band = f"{c.gait_change_speed_band:.0%} of the command"
+        if rec is not None and rec <= c.gait_change_recovery_s:
+            checks[name] = True
+            notes[name] = (f"{what}: 1 s mean speed back within {band} "
+                           f"{rec:.2f} s after it")
+        elif rec is None and sim_time < g["time_s"] + \
+                c.gait_change_recovery_s:
+            checks[name] = None
+            notes[name] = (f"{what}: not judged: the run ended "
+                           f"{sim_time - g['time_s']:.2f} s after it")
+        else:
+            checks[name] = False
+            notes[name] = (f"{what}: 1 s mean speed " +
+                           (f"back within {band} only {rec:.2f} s after it"
+                            if rec is not None else
+                            f"not back within {band} for good") +
+                           f" (allowed {c.gait_change_recovery_s:g} s)")
