@@ -64,6 +64,16 @@ _SUITE = {
 }
 
 
+def _LoadScript(name):
+    """Imports scripts/<name>.py as a module."""
+    import importlib.util
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"_script_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _Suite(**changes):
     data = json.loads(json.dumps(_SUITE))
     data.update(changes)
@@ -122,7 +132,8 @@ def test_run_score_is_success_plus_margins():
 # The suite format and the splits.
 
 def test_shipped_suites_parse_with_the_sizes_asked_for():
-    assert ShippedSuiteNames() == ["flat", "push", "rock_bars", "slope"]
+    assert ShippedSuiteNames() == ["flat", "push", "rock_bars", "slope",
+                                   "transitions"]
     bars = FindSuite("rock_bars")
     assert bars.Set("bars_2_6").samples["validation"] >= 50
     push = FindSuite("push")
@@ -137,7 +148,8 @@ def test_shipped_suites_parse_with_the_sizes_asked_for():
             assert 1 <= s.samples["tuning"] <= 16, (name, s.name)
 
 
-@pytest.mark.parametrize("name", ["flat", "push", "rock_bars", "slope"])
+@pytest.mark.parametrize("name", ["flat", "push", "rock_bars", "slope",
+                                  "transitions"])
 def test_shipped_splits_are_disjoint_and_reproducible(name):
     suite = FindSuite(name)
     for set_name in suite.sets:
@@ -159,6 +171,37 @@ def test_shipped_splits_are_disjoint_and_reproducible(name):
                 set_name, split).Runs()} for split in SPLITS}
             assert max(seeds["tuning"]) < min(seeds["validation"])
             assert min(seeds["tuning"]) >= 10   # not the fixed seeds 0-9
+
+
+def test_the_transitions_suite_runs_what_the_matrix_script_runs():
+    """Each run of the transitions suite is the matrix's run of its pair and
+    switch time (scripts/gait_transitions.py: next.yaml's controller, 8 s
+    at 0.5 m/s), every field equal, and it changes the gait."""
+    from cpg_drake.simulation.scenarios import DumpScenario, LoadScenario
+    script = _LoadScript("gait_transitions")
+    suite = FindSuite("transitions")
+    for set_name in suite.sets:
+        for run in suite.SetSweep(set_name, "tuning", limit=3).Runs():
+            got = LoadScenario(scenario_text=run.scenario_yaml)
+            (command,) = got.commands
+            assert command.gait != got.cpg.gait
+            assert set_name == f"from_{got.cpg.gait}"
+            assert 4.0 <= command.time_s <= 4.5
+            want = LoadScenario(scenario_text=script.Text(
+                got.cpg.gait, command.gait, 0.5, command.time_s, 8.0,
+                "next"))
+            got.description = want.description
+            assert DumpScenario(got) == DumpScenario(want)
+
+
+def test_suite_presets_merge_under_its_overrides():
+    suite = _Suite(presets=["next"])
+    assert suite.overrides["reflexes"]["yaw_stroke"]["gain"] == 0.5
+    assert suite.overrides["duration_s"] == 0.3      # the suite's own
+    with pytest.raises(ValueError, match="unknown preset 'nope'"):
+        _Suite(presets=["nope"])
+    with pytest.raises(ValueError, match="presets must be a list"):
+        _Suite(presets="next")
 
 
 def test_shipped_sets_stay_in_range():

@@ -21,6 +21,9 @@ mapping (``models/suites/*.yaml``)::
                                      #   may name its own)
     base_scenario_file: FILE.yaml    # optional; where the base scenarios
                                      #   live (relative to the suite file)
+    presets: [next]                  # optional; shipped presets
+                                     #   (models/presets/) merged, in
+                                     #   order, under the overrides
     overrides: {duration_s: 14}      # optional; YAML merged into every run
     timeout_s: 900                   # optional; wall-clock limit of a run
     samples: {tuning: 8, validation: 32}
@@ -100,6 +103,7 @@ from pathlib import Path
 import yaml
 
 from cpg_drake.io import ReadJson, ReadText, WriteJsonAtomic, WriteTextAtomic
+from cpg_drake.resources import LoadPreset
 from cpg_drake.simulation.fields import MergeInto, ParseFieldPath
 from cpg_drake.studies.sweep.report import (Categories, PlotSuccessHeatMap,
                                             ReasonPattern)
@@ -119,7 +123,8 @@ Z95 = 1.959963984540054
 DEFAULT_SCORE_WEIGHTS = {"success": 1.0, "progress": 0.5, "tilt": 0.5}
 
 _SUITE_KEYS = ("name", "description", "base_scenario", "base_scenario_file",
-               "overrides", "timeout_s", "samples", "splits", "sets")
+               "presets", "overrides", "timeout_s", "samples", "splits",
+               "sets")
 _SPLIT_KEYS = ("seed", "fields")
 _SET_KEYS = ("description", "base_scenario", "overrides", "fields",
              "samples", "axes", "heatmaps", "bins")
@@ -482,6 +487,17 @@ def ParseSuite(data, source=None, name: str = None) -> Suite:
     if not isinstance(overrides, dict):
         raise ValueError(f"overrides must be a mapping of scenario fields, "
                          f"got {overrides!r}")
+    presets = data.get("presets") or []
+    if not isinstance(presets, list) or not all(
+            isinstance(p, str) for p in presets):
+        raise ValueError(f"presets must be a list of preset names, got "
+                         f"{presets!r}")
+    if presets:
+        merged = {}
+        for preset in presets:
+            MergeInto(merged, LoadPreset(preset))
+        MergeInto(merged, overrides)
+        overrides = merged
     base = data.get("base_scenario")
     if base is not None and not isinstance(base, str):
         raise ValueError(f"base_scenario must be a scenario name, got "
