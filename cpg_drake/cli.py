@@ -661,8 +661,9 @@ def _AddValidateParser(sub) -> None:
                     "report.json, figures/ and failures/ (the scenario of "
                     "each failure).")
     p.add_argument("suites", nargs="*", metavar="SUITE",
-                   help="a shipped suite (flat, push, rock_bars, slope), a "
-                        "suite file, or SUITE:SET[,SET...] for some of its "
+                   help="a shipped suite (flat, push, rock_bars, slope, "
+                        "transitions), a suite file, or SUITE:SET[,SET...] "
+                        "for some of its "
                         "sets (default: every shipped suite, all sets)")
     p.add_argument("--split", default="validation", choices=SPLITS,
                    help="which split to run: validation (cases the gains "

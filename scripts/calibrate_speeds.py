@@ -4,8 +4,9 @@ writes the speed calibration ``cpg.speed_calibration`` strides with
 (cpg_drake/robot/speed_calibration.py).
 
     python scripts/calibrate_speeds.py [--gaits walk trot ...] [--points 6]
-        [--duration 10] [--controller next|gait] [--out DIR]
-        [--write models/library/speed_calibration.json] [--reuse] [--quick]
+        [--duration 10] [--controller next|gait] [--overrides YAML]
+        [--out DIR] [--write models/library/speed_calibration.json]
+        [--reuse] [--quick]
 
 Each run is the default scenario in gait G at stride speed S with the speed
 loop off and no calibration (``{cpg: {gait: G, speed_calibration: false},
@@ -18,6 +19,11 @@ its range. ``--controller next`` (default) runs every gait with
 models/presets/next.yaml's controller, the one that switches the
 calibration on and that the transition matrix (scripts/gait_transitions.py)
 runs every gait with; ``gait`` uses each gait's own design settings.
+
+``--overrides`` measures a controller of one's own (YAML merged into
+every run, under the stride, the calibration and the speed loop set as
+above); write its calibration to a file of its own (``--write FILE``) and
+point ``cpg.speed_calibration_file`` at it.
 
 A run that falls is left out (and reported). Where the speed does not rise
 with the stride, neighbouring points are pooled (``FitCalibration``).
@@ -51,7 +57,8 @@ def Strides(gait: str, points: int) -> list:
     return [round(float(v), 3) for v in np.linspace(0.8 * lo, hi, points)]
 
 
-def Text(gait: str, stride: float, duration: float, controller: str) -> str:
+def Text(gait: str, stride: float, duration: float, controller: str,
+         overrides=None) -> str:
     data = LoadPreset("next") if controller == "next" else {}
     MergeInto(data, {"cpg": {"gait": gait,
                              "gait_controller": controller == "gait",
@@ -59,7 +66,22 @@ def Text(gait: str, stride: float, duration: float, controller: str) -> str:
                      "speed_mps": stride, "duration_s": duration,
                      "speed_control": {"enabled": False},
                      "criteria": {"min_progress_ratio": 0.0}})
+    if overrides:
+        data = _Under(data, overrides)
     return yaml.safe_dump(data, default_flow_style=True)
+
+
+def _Under(data: dict, overrides: dict) -> dict:
+    """``overrides`` merged into ``data``, then the fields the measurement
+    sets put back over them."""
+    merged = yaml.safe_load(yaml.safe_dump(data))
+    MergeInto(merged, overrides)
+    MergeInto(merged, {"cpg": {"gait": data["cpg"]["gait"],
+                               "speed_calibration": False},
+                       "speed_mps": data["speed_mps"],
+                       "duration_s": data["duration_s"],
+                       "speed_control": {"enabled": False}})
+    return merged
 
 
 def BodySpeed(logs_path: Path, start_s: float) -> float:
@@ -69,7 +91,8 @@ def BodySpeed(logs_path: Path, start_s: float) -> float:
     return float((x[m][-1] - x[m][0]) / (t[m][-1] - t[m][0]))
 
 
-def RunOne(gait, stride, duration, controller, out: Path, reuse: bool):
+def RunOne(gait, stride, duration, controller, out: Path, reuse: bool,
+           overrides=None):
     from cpg_drake.simulation.run import RunScenario
     from cpg_drake.simulation.scenarios import LoadScenario
     run_dir = out / f"{gait}_{stride:.3f}"
@@ -77,7 +100,7 @@ def RunOne(gait, stride, duration, controller, out: Path, reuse: bool):
     if reuse and point_path.exists():
         return ReadJson(point_path, "calibration point")
     scenario = LoadScenario(scenario_text=Text(gait, stride, duration,
-                                               controller))
+                                               controller, overrides))
     m = RunScenario(scenario, run_dir, f"{gait} stride {stride:.2f}").metrics
     point = {"gait": gait, "stride_mps": stride, "fell": bool(m["fell"]),
              "failure_reason": m["failure_reason"], "speed_mps": None}
@@ -100,6 +123,11 @@ def main(argv=None) -> int:
     p.add_argument("--controller", choices=("next", "gait"), default="next",
                    help="next: models/presets/next.yaml for every gait "
                         "(default); gait: each gait's own design settings")
+    p.add_argument("--overrides", type=yaml.safe_load, default=None,
+                   help="YAML merged into every run (e.g. a controller of "
+                        "one's own; the stride, the calibration and the "
+                        "speed loop stay as above), e.g. \"{reflexes: "
+                        "{posture: {attitude_gain: 2}}}\"")
     p.add_argument("--out", type=Path, default=Path("speed_calibration"),
                    help="output directory (default speed_calibration)")
     p.add_argument("--write", type=Path, nargs="?", const=CalibrationPath(),
@@ -121,7 +149,7 @@ def main(argv=None) -> int:
         measured = []
         for stride in Strides(gait, args.points):
             point = RunOne(gait, stride, args.duration, args.controller,
-                           args.out, args.reuse)
+                           args.out, args.reuse, args.overrides)
             points.append(point)
             v = point["speed_mps"]
             print(f"{gait:6s} stride {stride:5.3f} m/s: " +
@@ -145,7 +173,11 @@ def main(argv=None) -> int:
         command = ("python scripts/calibrate_speeds.py --gaits "
                    + " ".join(args.gaits) + f" --points {args.points} "
                    f"--duration {args.duration:g} --controller "
-                   f"{args.controller} --write")
+                   f"{args.controller}"
+                   + (" --overrides \"" + yaml.safe_dump(
+                       args.overrides, default_flow_style=True).strip()
+                       + "\""
+                      if args.overrides else "") + " --write")
         # The gaits not measured here keep their entries.
         kept = {}
         if args.write.exists():

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
@@ -231,3 +232,20 @@ def test_gait_transitions_on_two_workers_judges_as_in_process(tmp_path):
                             "pair.json").read_text()) for d in ("one", "pool")]
         assert rows[0] == rows[1] and rows[0]["switch_s"] == float(t)
     assert (tmp_path / "pool" / "workers.log").exists()
+
+
+def test_calibrate_speeds_overrides_keep_the_measurement_fields():
+    module = _Load("calibrate_speeds")
+    data = yaml.safe_load(module.Text(
+        "bound", 0.3, 5.0, "next", {
+            "speed_mps": 9.0, "reflexes": {"posture": {"attitude_gain": 2.0}},
+            "speed_control": {"enabled": True},
+            "cpg": {"speed_calibration": True, "step_height_m": 0.1}}))
+    assert data["reflexes"]["posture"]["attitude_gain"] == 2.0
+    assert data["cpg"]["step_height_m"] == 0.1
+    assert data["speed_mps"] == 0.3 and data["duration_s"] == 5.0
+    assert data["speed_control"]["enabled"] is False
+    assert data["cpg"]["speed_calibration"] is False
+    assert data["cpg"]["gait"] == "bound"
+    # next.yaml's settings stay under the overrides.
+    assert data["reflexes"]["yaw_stroke"]["gain"] == 0.5

@@ -112,3 +112,30 @@ def test_without_calibration_the_stride_is_the_command():
     plain = CpgCommander(config, MakeCpgParams(config, 0.5), 0.5)
     assert plain.CreateDefaultContext().get_discrete_state(0).get_value()[2] \
         == 0.5
+
+
+def test_a_calibration_file_of_ones_own_is_the_one_strided_with(tmp_path):
+    """cpg.speed_calibration_file: the commander strides by that file's
+    table (here the trot's body at twice its stride), not the shipped one;
+    a file that is not there is named."""
+    from cpg_drake.control.cpg_commander import StrideCalibrations
+    from cpg_drake.robot.speed_calibration import WriteSpeedCalibrations
+    path = tmp_path / "mine.json"
+    WriteSpeedCalibrations(path, {"trot": SpeedCalibration(
+        "trot", (0.2, 0.6), (0.4, 1.2))})
+    config = CpgConfig(gait="trot", speed_calibration=True,
+                       speed_calibration_file=str(path))
+    calibrations = StrideCalibrations(config)
+    assert StrideSpeed(calibrations, "trot", 0.8) == pytest.approx(0.4)
+    commander = CpgCommander(config, MakeCpgParams(config, 0.8), 0.8,
+                             update_period_s=0.1)
+    k = commander.get_k_vector_output_port().Eval(
+        commander.CreateDefaultContext())
+    assert k[2] == pytest.approx(0.4)
+    with pytest.raises(ValueError, match="nope.json"):
+        StrideCalibrations(CpgConfig(
+            gait="trot", speed_calibration=True,
+            speed_calibration_file=str(tmp_path / "nope.json")))
+    # The walk is not in that file: named.
+    with pytest.raises(ValueError, match="no calibration for the walk"):
+        StrideCalibrations(config, ["walk"])

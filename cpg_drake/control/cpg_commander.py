@@ -165,6 +165,11 @@ class CpgConfig:
         "makes the commanded body speed (models/library/"
         "speed_calibration.json, scripts/calibrate_speeds.py); off: "
         "stride at the commanded speed")
+    speed_calibration_file: typing.Optional[str] = Field(
+        None, "the calibration file speed_calibration reads, as "
+        "scripts/calibrate_speeds.py --write FILE writes it (e.g. for a "
+        "controller of one's own; null: the shipped models/library/"
+        "speed_calibration.json)")
     interpolate_library: bool = Field(True, "interpolate between k-library "
                                       "entries (false: the nearest, as in "
                                       "the paper)")
@@ -209,7 +214,7 @@ def StrideCalibrations(config: CpgConfig, gaits=()) -> dict | None:
     that has no calibration."""
     if not config.speed_calibration:
         return None
-    calibrations = LoadSpeedCalibrations()
+    calibrations = LoadSpeedCalibrations(config.speed_calibration_file)
     for g in dict.fromkeys([config.gait, *gaits]):
         if GetGait(g).name not in calibrations:
             raise ValueError(f"cpg.speed_calibration: no calibration for "
