@@ -663,8 +663,8 @@ def _AddValidateParser(sub) -> None:
     p.add_argument("suites", nargs="*", metavar="SUITE",
                    help="a shipped suite (flat, push, rock_bars, slope, "
                         "transitions), a suite file, or SUITE:SET[,SET...] "
-                        "for some of its "
-                        "sets (default: every shipped suite, all sets)")
+                        "for some of its sets (default: every shipped "
+                        "suite, all sets)")
     p.add_argument("--split", default="validation", choices=SPLITS,
                    help="which split to run: validation (cases the gains "
                         "were not tuned on) or tuning (default validation)")

@@ -60,28 +60,15 @@ def Strides(gait: str, points: int) -> list:
 def Text(gait: str, stride: float, duration: float, controller: str,
          overrides=None) -> str:
     data = LoadPreset("next") if controller == "next" else {}
+    # A controller of one's own under the fields the measurement sets.
+    MergeInto(data, overrides or {})
     MergeInto(data, {"cpg": {"gait": gait,
                              "gait_controller": controller == "gait",
                              "speed_calibration": False},
                      "speed_mps": stride, "duration_s": duration,
                      "speed_control": {"enabled": False},
                      "criteria": {"min_progress_ratio": 0.0}})
-    if overrides:
-        data = _Under(data, overrides)
     return yaml.safe_dump(data, default_flow_style=True)
-
-
-def _Under(data: dict, overrides: dict) -> dict:
-    """``overrides`` merged into ``data``, then the fields the measurement
-    sets put back over them."""
-    merged = yaml.safe_load(yaml.safe_dump(data))
-    MergeInto(merged, overrides)
-    MergeInto(merged, {"cpg": {"gait": data["cpg"]["gait"],
-                               "speed_calibration": False},
-                       "speed_mps": data["speed_mps"],
-                       "duration_s": data["duration_s"],
-                       "speed_control": {"enabled": False}})
-    return merged
 
 
 def BodySpeed(logs_path: Path, start_s: float) -> float:

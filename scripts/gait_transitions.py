@@ -59,7 +59,8 @@ import yaml
 from cpg_drake.cpg.gaits import GAITS
 from cpg_drake.resources import LoadPreset
 from cpg_drake.simulation.fields import MergeInto
-from cpg_drake.simulation.metrics import GaitChangeMetrics
+from cpg_drake.simulation.metrics import (GaitChangeMetrics,
+                                          GaitChangeStepLimit)
 from cpg_drake.simulation.scenarios import LoadScenario
 from cpg_drake.studies.validate import WilsonInterval
 
@@ -92,7 +93,7 @@ def Judge(logs, metrics, scenario) -> dict:
     switch = change["time_s"]
     steady = change["steady_step"] or 0.0
     jump = change["command_step"] or 0.0
-    continuous = bool(jump < max(c.gait_change_step_ratio * steady, 1e-3))
+    continuous = bool(jump < GaitChangeStepLimit(c, steady))
     recovered = None if metrics["fell"] else change["speed_recovery_s"]
     fell_after = (float(metrics["sim_time_s"]) - switch
                   if metrics["fell"] else None)

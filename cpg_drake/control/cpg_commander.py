@@ -148,9 +148,10 @@ class CpgConfig:
     gait_offsets: str = Field(
         "least_shift", "the leg offsets a gait command blends to: the "
         "new gait's Table I offsets, each leg the shortest way round "
-        "(table), or those turned by the common rotation that makes the legs' largest "
-        "move least (least_shift: the same phase relations; trot to bound "
-        "moves every leg a quarter cycle instead of two legs half a cycle; "
+        "(table), or those turned by the common rotation that makes the "
+        "legs' largest move least (least_shift: the same phase "
+        "relations; trot to bound moves every leg a quarter cycle instead "
+        "of two legs half a cycle; "
         "cpg_drake.cpg.phase_coupling.LeastShiftOffsets; the Hopf "
         "oscillators couple relative phases only, so either is the same "
         "to them)",

@@ -7,11 +7,11 @@ new one's, the shortest way round the cycle (``Retarget``), by
 the smoothstep 3u² - 2u³ (with ``CpgConfig.gait_offsets: least_shift``
 the new offsets are first turned by the common rotation that makes the
 largest |Δ_i| least, ``LeastShiftOffsets``): leg i's phase rate is
-ω + 2π ḟ_i, so a shifting leg runs up to 1.5 Δ_i / D cycles per second faster or slower than the
-others, fastest at the middle of the blend. A leg that shifts in stance
-drags its foot on the ground at another speed than the body's (a retarded
-stance leg brakes, an advanced one shoves); a leg that shifts in swing or
-flight only swings for longer or shorter. With ``gait_switch: phase`` the
+ω + 2π ḟ_i, so a shifting leg runs up to 1.5 Δ_i / D cycles per second
+faster or slower than the others, fastest at the middle of the blend. A
+leg that shifts in stance drags its foot on the ground at another speed
+than the body's (a retarded stance leg brakes, an advanced one shoves); a
+leg that shifts in swing or flight only swings for longer or shorter. With ``gait_switch: phase`` the
 blend starts when the legs that must shift are as near to the middle of
 their swing at the middle of the blend as the gait's phase relations
 allow, weighted by how far each must shift:

@@ -227,6 +227,13 @@ def SpeedRecovery(scenario, logs, t_command: float, t_end: float,
     return float(t_mid[bad[-1] + 1] - t_command)
 
 
+def GaitChangeStepLimit(criteria, steady_step: float) -> float:
+    """The largest joint-command step a gait change may make: ``criteria.
+    gait_change_step_ratio`` times the steady gaits' largest, and at least
+    1 mrad."""
+    return max(criteria.gait_change_step_ratio * steady_step, 1e-3)
+
+
 def GaitChangeMetrics(scenario, logs) -> list:
     """One entry per gait change (``GaitChanges``): the largest unexplained
     joint-command step in the ``criteria.gait_change_window_s`` after the
@@ -392,7 +399,8 @@ def Criteria(scenario, metrics: dict, completed: bool):
 def _GaitChangeChecks(c, metrics, checks, notes):
     sim_time = metrics["sim_time_s"]
     for n, g in enumerate(metrics.get("gait_changes", [])):
-        what = f"gait change {n} ({g['from']} to {g['to']} at {g['time_s']:g} s)"
+        what = (f"gait change {n} ({g['from']} to {g['to']} at "
+                f"{g['time_s']:g} s)")
         if g["time_s"] >= sim_time:
             continue  # the run ended before it
         name = f"gait_change_{n}_continuous"
@@ -401,7 +409,7 @@ def _GaitChangeChecks(c, metrics, checks, notes):
             checks[name] = None
             notes[name] = f"{what}: not judged: no joint commands logged"
         else:
-            limit = max(c.gait_change_step_ratio * steady, 1e-3)
+            limit = GaitChangeStepLimit(c, steady)
             checks[name] = bool(step < limit)
             notes[name] = (f"{what}: largest joint-command step {step:.4f} "
                            f"rad {'<' if checks[name] else '>='} {limit:.4f}"
