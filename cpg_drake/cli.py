@@ -113,7 +113,8 @@ def _Gaits(args) -> int:
         offsets = " ".join(f"{o:5.2f}" for o in gait.phase_offsets)
         motion = GAIT_MOTIONS[gait.name]
         lo, hi = motion.speed_range
-        body = "dynamic" if motion.design.body_dynamics else "held"
+        body = ("learned" if motion.learned_plan else "dynamic"
+                if motion.design.body_dynamics else "held")
         print(f"{gait.name:6s} {offsets}  {motion.period:.2f}  "
               f"{motion.duty_factor:.2f}  {lo:.1f}-{hi:.1f}      "
               f"{body:8s} {note}")

@@ -8,6 +8,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -28,7 +29,7 @@ def _Load(name):
                                   "train_gait", "profile_controller",
                                   "bench_in_plant", "hopf_coupling",
                                   "gait_cot", "gait_transitions",
-                                  "calibrate_speeds"])
+                                  "calibrate_speeds", "learn_body_plan"])
 def test_script_has_usage_docstring_and_help(name, capsys):
     module = _Load(name)
     assert module.__doc__ and f"scripts/{name}.py" in module.__doc__
@@ -249,3 +250,67 @@ def test_calibrate_speeds_overrides_keep_the_measurement_fields():
     assert data["cpg"]["gait"] == "bound"
     # next.yaml's settings stay under the overrides.
     assert data["reflexes"]["yaw_stroke"]["gain"] == 0.5
+
+
+def _ScratchBoundLibrary(module, monkeypatch, tmp_path):
+    """Points the script and the k-library loader at a copy of the bound's
+    library in tmp_path (the shipped file is never written)."""
+    import cpg_drake.robot.klibrary as klibrary
+    shipped = klibrary.LibraryPath
+    scratch = tmp_path / "bound.npz"
+    shutil.copyfile(shipped("bound"), scratch)
+
+    def Path_(gait):
+        return scratch if gait == "bound" else shipped(gait)
+    monkeypatch.setattr(klibrary, "LibraryPath", Path_)
+    monkeypatch.setattr(module, "LibraryPath", Path_)
+    return scratch
+
+
+def test_learn_body_plan_iterates_and_writes_the_plan(tmp_path, monkeypatch,
+                                                      capsys):
+    from cpg_drake.robot.body_plan import LoadBodyPlan
+    from cpg_drake.robot.klibrary import BuildKLibrary, KLibrary
+    module = _Load("learn_body_plan")
+    scratch = _ScratchBoundLibrary(module, monkeypatch, tmp_path)
+    before = scratch.read_bytes()
+    plan_path = tmp_path / "bound_body_plan.json"
+    monkeypatch.setattr(module, "BodyPlanPath", lambda gait: plan_path)
+    argv = ["--gait", "bound", "--iterations", "1", "--duration", "1.0",
+            "--window", "0.3", "1.0", "--out", str(tmp_path / "runs")]
+    # --no-write: two runs, their residuals, and the library put back.
+    assert module.main(argv + ["--no-write"]) == 0
+    history = json.loads((tmp_path / "runs" / "learning.json").read_text())
+    assert [r["iteration"] for r in history["iterations"]] == [0, 1]
+    assert all(r["residual"]["pitch_deg"] >= 0 for r in history["iterations"])
+    assert scratch.read_bytes() == before and not plan_path.exists()
+    # Written: the plan, and the library built on it.
+    assert module.main(argv) == 0
+    plan = LoadBodyPlan(plan_path)
+    assert json.loads(plan_path.read_text())["learned"]["iterations"] == 1
+    built = BuildKLibrary("bound", body_plan=plan)
+    np.testing.assert_allclose(KLibrary.Load(scratch).a, built.a)
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_learn_body_plan_puts_the_library_back_when_it_fails(
+        tmp_path, monkeypatch, capsys):
+    module = _Load("learn_body_plan")
+    scratch = _ScratchBoundLibrary(module, monkeypatch, tmp_path)
+    before = scratch.read_bytes()
+
+    def Broken(*args, **kwargs):
+        raise ValueError("no phase")
+    monkeypatch.setattr(module, "RealizedBodyPlan", Broken)
+    with pytest.raises(SystemExit) as e:
+        module.main(["--gait", "bound", "--iterations", "1", "--duration",
+                     "1.0", "--window", "0.3", "1.0", "--out",
+                     str(tmp_path / "runs")])
+    assert e.value.code == 1
+    assert scratch.read_bytes() == before
+    history = json.loads((tmp_path / "runs" / "learning.json").read_text())
+    assert "no phase" in history["error"]
+    assert "put back" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        module.main(["--gait", "bound", "--window", "5", "9"])
+    assert "--window must lie inside" in capsys.readouterr().err

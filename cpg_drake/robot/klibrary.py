@@ -21,6 +21,7 @@ import numpy as np
 from cpg_drake.cpg.fourier import DEFAULT_NUM_HARMONICS
 from cpg_drake.cpg.gaits import GetGait
 from cpg_drake.io import ReadNpz, WriteNpzAtomic
+from cpg_drake.robot.body_plan import BodyPlanPath, LoadBodyPlan
 from cpg_drake.robot.kinematics import DEFAULT_LEG_GEOMETRY, LegGeometry
 from cpg_drake.robot.leg_motion import (BodyMotionSeries, LegMotionDesign,
                                         PatternCoefficients, SeriesValues)
@@ -50,6 +51,10 @@ class GaitMotion:
             they are the defaults of a scenario in this gait
             (``LoadScenario``), under whatever the scenario itself sets.
             None: the default controller (the walk and the trot).
+        learned_plan: The feet are planned under the body's height and
+            pitch learned on the robot (``cpg_drake.robot.body_plan``,
+            models/library/<gait>_body_plan.json, from
+            scripts/learn_body_plan.py) instead of the design's prediction.
     """
 
     period: float
@@ -59,6 +64,7 @@ class GaitMotion:
     design: LegMotionDesign = LegMotionDesign()
     common_clock: bool = False
     controller: typing.Optional[dict] = None
+    learned_plan: bool = False
 
     def GaitData(self) -> dict:
         """What a k-library keeps of this beyond its patterns."""
@@ -117,6 +123,12 @@ _PACE = {**_BEYOND_PAPER,
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
 # low speed and, measured over 10 rock-bar seeds, turns 5/10 crossings into
 # 9/10 (β = 0.65 is worse again). The walk needs its three-foot support.
+# The bound's feet are planned under the height and pitch learned on the
+# robot (cpg_drake/robot/body_plan.py): under the design's predicted
+# ±11.7° the body reached one extreme only, and the pair swinging under
+# the other scraped and landed in mid-swing, in one of two mirror-image
+# motions the moment of a gait change picked; into the bound 19 of 25
+# transitions pass with the plan, 5 of 25 without (docs/gaits.md).
 GAIT_MOTIONS = {
     "walk": GaitMotion(period=0.8, duty_factor=0.75, max_speed=0.7,
                        speed_range=(0.2, 0.6)),
@@ -129,7 +141,8 @@ GAIT_MOTIONS = {
                        common_clock=True, controller=_BEYOND_PAPER),
     "bound": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_DYNAMIC,
-                        common_clock=True, controller=_BEYOND_PAPER),
+                        common_clock=True, controller=_BEYOND_PAPER,
+                        learned_plan=True),
     "pronk": GaitMotion(period=0.4, duty_factor=0.6, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_PRONK,
                         common_clock=True, controller=_BEYOND_PAPER),
@@ -306,10 +319,23 @@ def BuildKLibrary(gait: str, period: float | None = None,
                   design: LegMotionDesign | None = None,
                   geometry: LegGeometry | None = None,
                   num_harmonics: int = DEFAULT_NUM_HARMONICS,
-                  duty_factor: float | None = None) -> KLibrary:
-    """Runs the leg-motion design, IK and Fourier over the k grid."""
+                  duty_factor: float | None = None,
+                  body_plan: np.ndarray | None = None) -> KLibrary:
+    """Runs the leg-motion design, IK and Fourier over the k grid.
+
+    ``body_plan`` (2, K+1): the body height and pitch the feet are planned
+    under (``BodyMotionSeries``); None: the gait's learned plan if it has
+    one (``GaitMotion.learned_plan``), else the design's prediction."""
     g = GetGait(gait)
     motion = GAIT_MOTIONS[g.name]
+    if body_plan is None and motion.learned_plan:
+        path = BodyPlanPath(g.name)
+        if not path.exists():
+            raise ValueError(f"the {g.name}'s feet are planned under a "
+                             f"learned body plan, and {path} is missing: "
+                             f"learn it with python scripts/"
+                             f"learn_body_plan.py --gait {g.name}")
+        body_plan = LoadBodyPlan(path)
     period = motion.period if period is None else period
     duty = motion.duty_factor if duty_factor is None else duty_factor
     design = design or motion.design
@@ -324,10 +350,11 @@ def BuildKLibrary(gait: str, period: float | None = None,
         for j, h in enumerate(heights):
             a[i, j], b[i, j] = PatternCoefficients(
                 v, h, period, duty, design, geometry, num_harmonics,
-                phase_offsets=g.phase_offsets)
+                phase_offsets=g.phase_offsets, body_plan=body_plan)
     motion_series = np.stack([np.stack([
         BodyMotionSeries(v, period, duty, g.phase_offsets, design, geometry,
-                         h) for h in heights]) for v in speeds])
+                         h, body_plan=body_plan) for h in heights])
+        for v in speeds])
     return KLibrary(gait=g.name, period=period, duty_factor=duty,
                     speeds=speeds, step_heights=heights, a=a, b=b,
                     design=json.loads(json.dumps(dataclasses.asdict(design))),

@@ -150,7 +150,7 @@ def FootTrajectory(u, speed: float, step_height: float, period: float,
 
 GRAVITY = 9.81
 # Harmonics of the body-height series (its terms fall off as 1/k^4).
-_BODY_HARMONICS = 64
+BODY_HARMONICS = 64
 
 
 def LegLoadShape(u, duty_factor: float):
@@ -182,7 +182,7 @@ def SeriesValues(Z, tau, period: float | None = None):
 
 
 def _PeriodicDoubleIntegral(accel, period: float):
-    """One-sided Fourier coefficients (k = 0.._BODY_HARMONICS) of the
+    """One-sided Fourier coefficients (k = 0..BODY_HARMONICS) of the
     zero-mean periodic x with ẍ = accel (samples over one period, last
     axis); the mean of accel (a drift no periodic motion has) is
     dropped."""
@@ -191,7 +191,7 @@ def _PeriodicDoubleIntegral(accel, period: float):
     k = np.arange(A.shape[-1])
     Z = np.zeros_like(A)
     Z[..., 1:] = -A[..., 1:] / (2 * np.pi * k[1:] / period) ** 2
-    return 2.0 * Z[..., :_BODY_HARMONICS + 1]      # one-sided
+    return 2.0 * Z[..., :BODY_HARMONICS + 1]      # one-sided
 
 
 def _PeriodicSecondDerivative(x, period: float):
@@ -239,7 +239,8 @@ def BodyMotionSeries(speed: float, period: float, duty_factor: float,
                      phase_offsets, design: LegMotionDesign,
                      geometry: LegGeometry | None = None,
                      step_height: float = 0.08,
-                     iterations: int = 3) -> np.ndarray:
+                     iterations: int = 3,
+                     body_plan: np.ndarray | None = None) -> np.ndarray:
     """The body's designed motion about its mean pose, as one-sided Fourier
     series over the gait phase τ = t/T (``SeriesValues``), shape (4, K+1):
     height z_b (m), pitch (rad, + nose down), roll (rad, + left side up)
@@ -260,12 +261,17 @@ def BodyMotionSeries(speed: float, period: float, duty_factor: float,
     on the body's motion, so the two are iterated (``iterations``). Rows
     are zero where the design holds the body (``body_dynamics``, and
     ``attitude_dynamics`` for pitch and roll, off).
+
+    ``body_plan`` (2, K+1), a height and pitch the robot was measured to
+    follow (``cpg_drake.robot.body_plan``), replaces the first two rows:
+    the feet are then planned under the body the robot has, not the one
+    the loads' rigid-body model predicts.
     """
     geometry = geometry or DEFAULT_LEG_GEOMETRY
-    Z = np.zeros((4, _BODY_HARMONICS + 1), dtype=complex)
+    Z = np.zeros((4, BODY_HARMONICS + 1), dtype=complex)
     if not design.body_dynamics:
         return Z
-    n = 4 * _BODY_HARMONICS
+    n = 4 * BODY_HARMONICS
     tau = np.arange(n) / n
     force = np.zeros(n)
     pitch_moment = np.zeros(n)
@@ -318,6 +324,13 @@ def BodyMotionSeries(speed: float, period: float, duty_factor: float,
             Z[1:3] = 0.0
         if not design.leg_momentum:
             break
+    if body_plan is not None:
+        plan = np.asarray(body_plan)
+        if plan.shape != (2, BODY_HARMONICS + 1):
+            raise ValueError(f"body_plan must have shape (2, "
+                             f"{BODY_HARMONICS + 1}), got {plan.shape}")
+        Z = Z.copy()
+        Z[:2] = plan
     return Z
 
 
@@ -403,8 +416,10 @@ def DesignedLoads(u, duty_factor: float, design: LegMotionDesign):
 def JointPatterns(speed: float, step_height: float, period: float,
                   duty_factor: float, design: LegMotionDesign | None = None,
                   geometry: LegGeometry | None = None,
-                  num_samples: int = 256, phase_offsets=None):
-    """Joint angles over one period for every leg, by IK.
+                  num_samples: int = 256, phase_offsets=None,
+                  body_plan=None):
+    """Joint angles over one period for every leg, by IK (``body_plan``:
+    see ``BodyMotionSeries``).
 
     Returns:
         (u, q) with u the phases (num_samples,) and q of shape
@@ -419,7 +434,8 @@ def JointPatterns(speed: float, step_height: float, period: float,
     slider = (_DesignedSlider(load, design, geometry) if compensate
               else design.slider_preload_m)
     motion = (BodyMotionSeries(speed, period, duty_factor, phase_offsets,
-                               design, geometry, step_height)
+                               design, geometry, step_height,
+                               body_plan=body_plan)
               if design.body_dynamics else None)
     for leg in range(NUM_LEGS):
         p = FootPositions(leg, u, speed, step_height, period, duty_factor,
@@ -440,15 +456,17 @@ def PatternCoefficients(speed: float, step_height: float, period: float,
                         design: LegMotionDesign | None = None,
                         geometry: LegGeometry | None = None,
                         num_harmonics: int = DEFAULT_NUM_HARMONICS,
-                        phase_offsets=None):
-    """Fourier coefficients of every joint pattern.
+                        phase_offsets=None, body_plan=None):
+    """Fourier coefficients of every joint pattern (``body_plan``: see
+    ``BodyMotionSeries``).
 
     Returns:
         (a, b), each of shape (4 joint types, 4 legs, N+1), in the form
         ``CpgParams`` takes per joint type.
     """
     u, q = JointPatterns(speed, step_height, period, duty_factor, design,
-                         geometry, phase_offsets=phase_offsets)
+                         geometry, phase_offsets=phase_offsets,
+                         body_plan=body_plan)
     a = np.empty((NUM_JOINT_TYPES, NUM_LEGS, num_harmonics + 1))
     b = np.empty_like(a)
     for j in range(NUM_JOINT_TYPES):
