@@ -25,7 +25,6 @@ speeds again (scripts/calibrate_speeds.py --gaits G --write).
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
