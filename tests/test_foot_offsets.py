@@ -129,6 +129,28 @@ def test_foot_placement_steps_toward_the_capture_point_while_swinging():
     np.testing.assert_allclose(d[0, 1], config.max_step_m)
 
 
+def test_foot_placement_steps_each_foot_for_its_own_hips_velocity():
+    # Moving left at 0.3 m/s and yawing left at 1 rad/s, every foot
+    # swinging: with hip_velocity a hip at x moves sideways at 0.3 + x, so
+    # the front feet step further left and the hind ones less (beyond the
+    # deadband); without it every foot steps for the body's 0.3 m/s.
+    config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
+                                 lateral_deadband_mps=0.1)
+    a = _Analysis(v_H=np.array([1.0, 0.3, 0.0]),
+                  omega_B=np.array([0.0, 0.0, 1.0]),
+                  in_swing=np.ones(4, bool), phase=np.full(4, 0.7))
+    k = np.array([1.0, 1.0, 1.0, 0.0])
+    scale = math.sqrt(config.com_height_m / 9.81)
+    d, _ = _Run(FootPlacementReflex(config, 200.0), a, k_vector=k)
+    np.testing.assert_allclose(d[:, 1], (0.3 - 0.1) * scale, rtol=1e-9)
+    turned = dataclasses.replace(config, hip_velocity=True)
+    d, _ = _Run(FootPlacementReflex(turned, 200.0), a, k_vector=k)
+    v_hip = 0.3 + a.p_BH[:, 0]
+    expected = np.sign(v_hip) * np.maximum(np.abs(v_hip) - 0.1, 0.0) * scale
+    np.testing.assert_allclose(d[:, 1], expected, rtol=1e-9)
+    assert d[0, 1] > d[2, 1]                 # front further than hind
+
+
 def test_the_line_holding_step_puts_feet_on_the_side_the_body_drifted_to():
     config = FootPlacementConfig(enabled=True, max_rate_mps=100.0,
                                  line_gain=0.4, max_line_step_m=0.05,

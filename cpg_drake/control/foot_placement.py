@@ -69,12 +69,22 @@ class FootPlacementReflex(FootOffsetModule):
         self._k_port = self.DeclareVectorInputPort("k_vector", 4)
 
     def Target(self, analysis, stride_mps: float) -> np.ndarray:
-        """The placement offset in B (x, y, 0) for the current velocity,
-        plus the line-holding step."""
+        """The placement offset in B (x, y, 0) of every foot, (4, 3), for
+        the current velocity (with ``hip_velocity``, its hip's), plus the
+        line-holding step."""
+        c = self._config
+        vy = np.full(4, analysis.v_H[1])
+        if c.hip_velocity:
+            # A hip at x moves sideways at v_y + ω_z x.
+            vy = vy + analysis.omega_B[2] * analysis.p_BH[:, 0]
+        targets = np.stack([self._Target(analysis, stride_mps, v)
+                            for v in vy])
+        return targets
+
+    def _Target(self, analysis, stride_mps: float, vy: float) -> np.ndarray:
         c = self._config
         scale = math.sqrt(c.com_height_m / GRAVITY)
         vx = analysis.v_H[0] - stride_mps
-        vy = analysis.v_H[1]
         vx = math.copysign(max(abs(vx) - c.forward_deadband_mps, 0.0), vx)
         vy = math.copysign(max(abs(vy) - c.lateral_deadband_mps, 0.0), vy)
         offset_H = scale * np.array([c.forward_gain * c.gain * vx,
@@ -129,7 +139,7 @@ class FootPlacementReflex(FootOffsetModule):
         calm = not np.any(target)
         # A planted foot under a body pushed hard sideways yields: its
         # offset follows it, so its servo does not stop the body over it.
-        yielding = 0.0 < c.stance_yield_m < abs(target[1])
+        yielding = 0.0 < c.stance_yield_m < np.max(np.abs(target[:, 1]))
         if yielding:
             follow = RateLimited(previous, np.column_stack(
                 [previous[:, 0], analysis.p_BF[:, 1] - analysis.p_BH[:, 1],

@@ -283,6 +283,11 @@ class FootPlacementConfig:
         0.0, "sideways capture offset beyond which the planted feet "
         "yield sideways (their offset follows the foot), so that a pushed "
         "body is not rolled over them (0: never)", ge=0)
+    hip_velocity: bool = Field(
+        False, "place each foot at the capture point of its own hip's "
+        "sideways velocity, v_y + ω_z x_hip, rather than the body's: a "
+        "yawing body's front and hind feet step apart and take the yaw "
+        "out (a bound's pairs catch a push one after the other)")
 
     def Validate(self, prefix: str = "reflexes.foot_placement") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""

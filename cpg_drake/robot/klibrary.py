@@ -119,6 +119,17 @@ _PACE = {**_BEYOND_PAPER,
                                          "line_fade_speed_mps": 0.6},
                       "contact_phase": {"enabled": True}}}
 
+# The bound's pairs catch a side push one after the other, a body length
+# apart, and the first catch alone turns the body (hind feet 350-430 N
+# sideways, 107°/s of yaw): each foot steps for its own hip's sideways
+# velocity, so the pair the yaw carries out steps further (push:sides
+# tuning split, 12 runs: 11/12 with it, 9/12 without; docs/gaits.md).
+_BOUND = {**_BEYOND_PAPER,
+          "reflexes": {**_BEYOND_PAPER["reflexes"],
+                       "foot_placement": {
+                           **_BEYOND_PAPER["reflexes"]["foot_placement"],
+                           "hip_velocity": True}}}
+
 # A short trot period keeps the open-loop trot from toppling about its
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
 # low speed and, measured over 10 rock-bar seeds, turns 5/10 crossings into
@@ -141,7 +152,7 @@ GAIT_MOTIONS = {
                        common_clock=True, controller=_BEYOND_PAPER),
     "bound": GaitMotion(period=0.35, duty_factor=0.4, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_DYNAMIC,
-                        common_clock=True, controller=_BEYOND_PAPER,
+                        common_clock=True, controller=_BOUND,
                         learned_plan=True),
     "pronk": GaitMotion(period=0.4, duty_factor=0.6, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_PRONK,
