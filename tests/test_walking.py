@@ -115,8 +115,12 @@ _NO_REFLEXES = {"reflexes.rpy.enabled": False,
 
 
 def test_run_time_speed_change_is_continuous():
-    # Reflexes off: this checks the CPG's blending, not the reflexes.
-    s = WithFields(_Short("speed_change", 4.0, change_at=2.0), _NO_REFLEXES)
+    # Every reflex and foot-offset module off: this checks the CPG's
+    # blending, not the modules' answers to the contacts (with the modules
+    # on, a 0.014 rad step 0.47 s after the command, against a steady
+    # 0.0065, came from them on a fresh install of today's dependencies;
+    # the blend alone leaves under 0.1 mrad).
+    s = WithFields(_Short("speed_change", 4.0, change_at=2.0), _NO_MODULES)
     s.output.log_period_s = 0.002
     result = RunScenario(s)
     t, unexplained = _UnexplainedCommandSteps(result.logs)
