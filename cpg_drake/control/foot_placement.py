@@ -72,14 +72,12 @@ class FootPlacementReflex(FootOffsetModule):
         """The placement offset in B (x, y, 0) of every foot, (4, 3), for
         the current velocity (with ``hip_velocity``, its hip's), plus the
         line-holding step."""
-        c = self._config
-        vy = np.full(4, analysis.v_H[1])
-        if c.hip_velocity:
-            # A hip at x moves sideways at v_y + ω_z x.
-            vy = vy + analysis.omega_B[2] * analysis.p_BH[:, 0]
-        targets = np.stack([self._Target(analysis, stride_mps, v)
-                            for v in vy])
-        return targets
+        vy = analysis.v_H[1]
+        if not self._config.hip_velocity:
+            return np.tile(self._Target(analysis, stride_mps, vy), (4, 1))
+        # A hip at x moves sideways at v_y + ω_z x.
+        return np.stack([self._Target(analysis, stride_mps, vy + v)
+                         for v in analysis.omega_B[2] * analysis.p_BH[:, 0]])
 
     def _Target(self, analysis, stride_mps: float, vy: float) -> np.ndarray:
         c = self._config

@@ -271,6 +271,11 @@ def BodyMotionSeries(speed: float, period: float, duty_factor: float,
     Z = np.zeros((4, BODY_HARMONICS + 1), dtype=complex)
     if not design.body_dynamics:
         return Z
+    if body_plan is not None:
+        body_plan = np.asarray(body_plan)
+        if body_plan.shape != (2, BODY_HARMONICS + 1):
+            raise ValueError(f"body_plan must have shape (2, "
+                             f"{BODY_HARMONICS + 1}), got {body_plan.shape}")
     n = 4 * BODY_HARMONICS
     tau = np.arange(n) / n
     force = np.zeros(n)
@@ -322,15 +327,12 @@ def BodyMotionSeries(speed: float, period: float, duty_factor: float,
         Z = _PeriodicDoubleIntegral(accel, period)
         if not design.attitude_dynamics:
             Z[1:3] = 0.0
+        if body_plan is not None:
+            # Inside the iteration, so the legs' paths of the next one
+            # (leg_momentum) are planned under the plan too.
+            Z[:2] = body_plan
         if not design.leg_momentum:
             break
-    if body_plan is not None:
-        plan = np.asarray(body_plan)
-        if plan.shape != (2, BODY_HARMONICS + 1):
-            raise ValueError(f"body_plan must have shape (2, "
-                             f"{BODY_HARMONICS + 1}), got {plan.shape}")
-        Z = Z.copy()
-        Z[:2] = plan
     return Z
 
 
