@@ -245,6 +245,54 @@ def test_stumble_lifts_a_blocked_swinging_foot_for_the_rest_of_the_swing():
     assert abs(d[0, 2]) < 1e-3
 
 
+def test_an_acceleration_limit_ramps_the_lift_and_the_release():
+    """With max_accel_mps2 the rate of a blocked foot's offset changes by
+    at most a dt per tick (the first tick: rate a dt toward the lift
+    target), brakes onto the target, and ramps the release in stance."""
+    a_max, dt = 200.0, 1.0 / 200.0
+    config = StumbleConfig(enabled=True, max_accel_mps2=a_max)
+    f_B = np.zeros((4, 3))
+    f_B[0] = [-300.0, 0.0, 50.0]
+    a = _Analysis(f_B=f_B, in_swing=np.array([True, False, False, False]),
+                  phase=np.array([0.9, 0.1, 0.1, 0.1]))
+    module, context, port, simulator = _StumbleSimulator(config, a)
+    out = module.GetOutputPort("foot_offsets")
+    target = np.array([-config.pull_back_m, 0.0, config.lift_m])
+    rates = []
+    for k in range(1, 41):
+        # k ticks (the first at t = 0).
+        simulator.AdvanceTo((k - 1) * dt + 1e-9)
+        rates.append(out.Eval(context)[12:15].copy())
+        if k == 1:
+            d = out.Eval(context)[:3]
+            np.testing.assert_allclose(
+                d, target / np.linalg.norm(target) * a_max * dt * dt)
+    rates = np.array(rates)
+    np.testing.assert_array_less(
+        np.linalg.norm(np.diff(rates, axis=0), axis=1), a_max * dt + 1e-9)
+    assert np.max(np.linalg.norm(rates, axis=1)) <= config.max_rate_mps + 1e-9
+    d = out.Eval(context)[:12].reshape(4, 3)
+    np.testing.assert_allclose(d[0], target, atol=2e-3)
+    np.testing.assert_allclose(d[1:], 0.0)
+    # Landed: the release starts at a dt (the exponential asks d/τ, 1.5
+    # m/s), back toward the pattern.
+    assert np.linalg.norm(rates[-1]) < 1e-3
+    port.FixValue(context, AbstractValue.Make(dataclasses.replace(
+        a, f_B=np.zeros((4, 3)), in_swing=np.zeros(4, bool))))
+    simulator.AdvanceTo(40 * dt + 1e-9)
+    rate = out.Eval(context)[12:15]
+    np.testing.assert_allclose(
+        rate, -target / np.linalg.norm(target) * a_max * dt, atol=2e-2)
+    simulator.AdvanceTo(0.6)
+    assert np.all(np.abs(out.Eval(context)[:12]) < 1e-3)
+    # Without the limit the first tick moves at the full rate.
+    module, context, port, simulator = _StumbleSimulator(
+        StumbleConfig(enabled=True), a)
+    simulator.AdvanceTo(dt + 1e-9)
+    assert np.linalg.norm(module.GetOutputPort("foot_offsets").Eval(
+        context)[12:15]) == pytest.approx(config.max_rate_mps)
+
+
 def test_with_clearance_a_foot_still_pushing_off_is_not_blocked():
     config = StumbleConfig(enabled=True, max_rate_mps=100.0,
                            require_clearance=True)

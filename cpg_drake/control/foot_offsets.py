@@ -75,6 +75,11 @@ class FootOffsetModule(LeafSystem):
         old = context.get_discrete_state(self._state).get_value()
         return old[:OFFSET_SIZE].reshape(NUM_LEGS, 3)
 
+    def _PreviousRate(self, context) -> np.ndarray:
+        """The offsets' rate (4, 3) over the last tick, in the state."""
+        old = context.get_discrete_state(self._state).get_value()
+        return old[OFFSET_SIZE:].reshape(NUM_LEGS, 3)
+
     def _WriteOffsets(self, context, discrete_state, d) -> None:
         """Stores the offsets ``d`` (4, 3) and their rate over the tick."""
         d = np.asarray(d, dtype=float).reshape(OFFSET_SIZE)
@@ -95,6 +100,33 @@ def RateLimited(previous, target, max_rate, dt):
     norm = np.linalg.norm(step, axis=-1, keepdims=True)
     limit = max_rate * dt
     return previous + step * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
+
+
+def AccelerationLimited(previous, previous_rate, wanted, goal, max_accel,
+                        dt):
+    """The offsets after one tick when their rate may change by at most
+    ``max_accel`` per s (per foot, on the whole 3-vector): toward
+    ``wanted`` (where a rate limit alone would take them this tick) from
+    ``previous``, whose rate over the last tick was ``previous_rate``, and
+    no faster than a uniform braking at ``max_accel`` that stops on
+    ``goal`` (where the motion ends).
+
+    A module's rate is held over its tick and enters the neurons' reflex
+    input through J⁻¹, so a step of ḋ is a step of J⁻¹ ḋ in the joint
+    commands' velocity, and near a straight leg J⁻¹ is large (a 3 m/s
+    lift at a bound's lift-off: 14-24 rad/s at the knee)."""
+    previous = np.asarray(previous, dtype=float)
+    previous_rate = np.asarray(previous_rate, dtype=float)
+    rate = (np.asarray(wanted) - previous) / dt
+    speed = np.linalg.norm(rate, axis=-1, keepdims=True)
+    braking = np.sqrt(2.0 * max_accel * np.linalg.norm(
+        np.asarray(goal) - previous, axis=-1, keepdims=True))
+    rate = rate * np.minimum(1.0, braking / np.maximum(speed, 1e-12))
+    change = rate - previous_rate
+    norm = np.linalg.norm(change, axis=-1, keepdims=True)
+    rate = previous_rate + change * np.minimum(
+        1.0, max_accel * dt / np.maximum(norm, 1e-12))
+    return previous + rate * dt
 
 
 class FootOffsetReflex(LeafSystem):

@@ -314,6 +314,10 @@ class StumbleConfig:
     lift_m: float = Field(0.07, "extra lift of a blocked foot", ge=0)
     pull_back_m: float = Field(0.03, "pull-back of a blocked foot", ge=0)
     max_rate_mps: float = Field(3.0, "fastest change of the offset", gt=0)
+    max_accel_mps2: typing.Optional[float] = Field(
+        None, "fastest change of the offset's rate (null: none, the rate "
+        "steps at a trigger); a rate step is a step of the joint commands' "
+        "velocity through J⁻¹", gt=0)
     release_s: float = Field(0.05, "time constant of the release in "
                              "stance", gt=0)
     ignore_first_fraction: float = Field(0.05, "first share of the swing "

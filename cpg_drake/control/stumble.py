@@ -10,6 +10,10 @@ caught at the end of its swing is then held against the bar's face by the
 stiff joint servos and brakes under the body. This module keeps the foot
 up until it lands.
 
+With ``max_accel_mps2`` the lift and the release change their rate
+gradually: a rate held over a controller tick reaches the joint commands
+through J⁻¹, which is large at a straight leg's lift-off.
+
 With ``require_clearance`` a force counts only once the foot has been free
 in its swing. A flight gait's foot lifts in its pattern while it still
 pushes off (300-800 N, mostly horizontal under a pitched body), which
@@ -19,7 +23,8 @@ without it reads as an obstacle at every lift-off.
 import numpy as np
 from pydrake.systems.framework import BasicVector
 
-from cpg_drake.control.foot_offsets import FootOffsetModule, RateLimited
+from cpg_drake.control.foot_offsets import (AccelerationLimited,
+                                            FootOffsetModule, RateLimited)
 from cpg_drake.control.reflex_config import StumbleConfig
 
 
@@ -65,22 +70,30 @@ class StumbleCorrection(FootOffsetModule):
             blocked &= (np.zeros(4) if free is None else np.asarray(free)) > 0
         return blocked
 
-    def Step(self, analysis, previous, latched, dt, free=None):
-        """(offsets (4, 3), latched (4,)) after one tick."""
+    def Step(self, analysis, previous, latched, dt, free=None,
+             previous_rate=None):
+        """(offsets (4, 3), latched (4,)) after one tick (with
+        ``max_accel_mps2``, from the offsets' rate over the last tick,
+        ``previous_rate``, zero if not given)."""
         c = self._config
         active = analysis.in_swing & (self.Blocked(analysis, free) |
                                       (latched > 0))
-        target = np.array([-c.pull_back_m, 0.0, c.lift_m])
-        moved = RateLimited(previous, np.tile(target, (4, 1)),
-                            c.max_rate_mps, dt)
+        target = np.tile([-c.pull_back_m, 0.0, c.lift_m], (4, 1))
+        moved = RateLimited(previous, target, c.max_rate_mps, dt)
         decay = np.exp(-dt / c.release_s)
         d = np.where(active[:, None], moved, previous * decay)
+        if c.max_accel_mps2 is not None:
+            d = AccelerationLimited(
+                previous, np.zeros_like(previous) if previous_rate is None
+                else previous_rate, d,
+                np.where(active[:, None], target, 0.0), c.max_accel_mps2, dt)
         return d, active.astype(float)
 
     def Offsets(self, analysis, previous, dt, context):
         latched = context.get_discrete_state(self._latch).get_value()
         free = context.get_discrete_state(self._free).get_value()
-        return self.Step(analysis, previous, latched, dt, free)[0]
+        return self.Step(analysis, previous, latched, dt, free,
+                         self._PreviousRate(context))[0]
 
     def _Update(self, context, discrete_state):
         # One step for the offsets and the latch (the base class would
@@ -89,7 +102,7 @@ class StumbleCorrection(FootOffsetModule):
         latched = context.get_discrete_state(self._latch).get_value()
         free = context.get_discrete_state(self._free).get_value()
         d, latched = self.Step(analysis, self._Previous(context), latched,
-                               self._dt, free)
+                               self._dt, free, self._PreviousRate(context))
         self._WriteOffsets(context, discrete_state, d)
         discrete_state.get_mutable_vector(self._latch).SetFromVector(latched)
         discrete_state.get_mutable_vector(self._free).SetFromVector(
