@@ -101,6 +101,36 @@ def test_drift_is_not_judged_before_the_robot_has_walked():
     assert checks["progress"] is None        # nothing commanded yet
 
 
+def test_a_run_that_walks_around_the_slope_has_not_crossed_it():
+    """The slope (4 m wide, from x = 2 m) is crossed over its strip; a body
+    that walks beside it, level with the slope but |y| > 2 m, fails the
+    on_terrain check, with the time it left the strip."""
+    s = LoadScenario(None, "slope_12deg", "{duration_s: 62.0}")
+    t = np.arange(0.0, 62.0 + 1e-9, 0.01)
+    x = np.concatenate([[0.0], np.cumsum(CommandedSpeed(s, t[1:]) * 0.01)])
+    logs = _Logs(t, x)
+    m, checks, notes = _Judge(s, logs)
+    assert checks["on_terrain"] is True
+    assert m["beside_terrain_at_s"] is None
+    # Sideways off the slope at 10 s, onward beside it.
+    logs["body_pose_rpy"][1] = np.where(t >= 10.0, -2.3, 0.0)
+    m, checks, notes = _Judge(s, logs)
+    assert checks["on_terrain"] is False and checks["progress"] is True
+    assert m["beside_terrain_at_s"] == pytest.approx(10.0)
+    assert notes["on_terrain"] == ("left the slope strip to its side at "
+                                   "t = 10.00 s (|y| > 2 m)")
+    # Beside the start, before the slope begins, is not beside it.
+    logs["body_pose_rpy"][1] = np.where(x < 1.9, 3.0, 0.0)
+    assert _Judge(s, logs)[1]["on_terrain"] is True
+    # The check can be switched off; flat ground has no strip.
+    off = LoadScenario(None, "slope_12deg",
+                       "{criteria: {stay_on_terrain: false}}")
+    logs["body_pose_rpy"][1] = -2.3
+    assert "on_terrain" not in _Judge(off, logs)[1]
+    flat = LoadScenario(None, "flat_trot")
+    assert "on_terrain" not in _Judge(flat, logs)[1]
+
+
 # Gait changes: a trot at 0.5 m/s, a walk commanded at 4 s, 8 s simulated.
 _CHANGE = "{speed_mps: 0.5, duration_s: 8.0, commands: [{time_s: 4.0, gait: walk}]}"
 

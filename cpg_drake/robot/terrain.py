@@ -219,6 +219,30 @@ class Terrain:
                 "boxes": [dataclasses.asdict(b) for b in self.boxes]}
 
 
+def TerrainFootprint(c: TerrainConfig):
+    """(x_start, x_end, half_width) of the slope or the bar field, or None
+    for flat ground: the strip a run is meant to cross."""
+    if c.kind == "slope":
+        x0, _, _, x3 = _SlopeBreaks(c)
+        return x0, x3, 0.5 * c.slope_width_m
+    if c.kind == "rock_bars":
+        return (c.bars_start_x_m, c.bars_start_x_m + c.bars_length_m,
+                0.5 * c.bars_width_m)
+    return None
+
+
+def BesideTerrain(c: TerrainConfig, x, y) -> np.ndarray:
+    """Whether points (x, y) are level with the terrain's strip but outside
+    it, to its side (numpy-broadcast; all False on flat ground): a body
+    there is walking around the slope or the bars, not over them."""
+    x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+    footprint = TerrainFootprint(c)
+    if footprint is None:
+        return np.zeros(x.shape, bool)
+    x_start, x_end, half = footprint
+    return (x >= x_start) & (x <= x_end) & (np.abs(y) > half)
+
+
 def _SlopeBreaks(c: TerrainConfig):
     """x of: climb start, plateau start, plateau end, descent end."""
     run = c.slope_height_m / math.tan(math.radians(c.slope_angle_deg))

@@ -10,6 +10,7 @@ import numpy as np
 from cpg_drake.config_fields import Field, ValidateFields
 from cpg_drake.control.commands import GaitIndex
 from cpg_drake.cpg.gaits import GetGait
+from cpg_drake.robot.terrain import BesideTerrain, TerrainFootprint
 from cpg_drake.simulation.energy import CostOfTransport
 
 
@@ -29,6 +30,10 @@ class CriteriaConfig:
     min_progress_ratio: float = Field(0.5, "least distance walked over "
                                       "the commanded distance (0: not "
                                       "checked)", unit="", ge=0, le=2)
+    stay_on_terrain: bool = Field(
+        True, "on a slope or rock bars, the body must not leave the "
+        "terrain's strip to its side (a run that walks around the slope or "
+        "the bars has not crossed them)")
     max_lateral_drift_per_10m: typing.Optional[float] = Field(
         None, "largest lateral drift per 10 m walked (null: not checked)",
         unit="m", gt=0)
@@ -150,6 +155,10 @@ def ComputeMetrics(scenario, logs, push_intervals=()):
         "final_yaw_deg": float(np.degrees(rpy[2, -1])),
         "mean_body_height_m": float(np.mean(z)),
     })
+    if scenario.terrain.kind != "flat":
+        beside = BesideTerrain(scenario.terrain, x, y)
+        m["beside_terrain_at_s"] = (float(t[np.argmax(beside)])
+                                    if np.any(beside) else None)
     m.update(GaitMetrics(scenario, logs, k))
     if scenario.commands:
         m["gait_changes"] = GaitChangeMetrics(scenario, logs)
@@ -361,6 +370,14 @@ def Criteria(scenario, metrics: dict, completed: bool):
                 f"lateral drift {drift:.2f} "
                 f"{'<=' if checks['lateral_drift'] else '>'} "
                 f"{c.max_lateral_drift_per_10m:g} m per 10 m")
+    if c.stay_on_terrain and scenario.terrain.kind != "flat":
+        at = metrics.get("beside_terrain_at_s")
+        checks["on_terrain"] = at is None
+        footprint = TerrainFootprint(scenario.terrain)
+        notes["on_terrain"] = (
+            f"stayed on the {scenario.terrain.kind} strip" if at is None
+            else f"left the {scenario.terrain.kind} strip to its side at "
+            f"t = {at:.2f} s (|y| > {footprint[2]:g} m)")
     recoveries = (metrics.get("roll_recovery_time_s", [])
                   if c.check_push_recovery else [])
     sim_time = metrics["sim_time_s"]
