@@ -289,7 +289,8 @@ def test_bad_suites_are_rejected_with_the_problem_named(change, message):
 def test_selection_and_overrides(tmp_path):
     chosen = ParseSelection(["push:sides,speed", "rock_bars", "push:sides"])
     assert [(s.name, sets) for s, sets in chosen] == [
-        ("push", ["sides", "speed"]), ("rock_bars", ["bars_2_6", "bars_8cm"])]
+        ("push", ["sides", "speed"]),
+        ("rock_bars", ["bars_2_6", "bars_8cm", "flight_gaits"])]
     assert [s.name for s, _ in ParseSelection()] == ShippedSuiteNames()
     with pytest.raises(ValueError, match="has no set 'nope'; its sets are"):
         ParseSelection(["push:nope"])

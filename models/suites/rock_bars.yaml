@@ -1,7 +1,8 @@
 # Walking over random rock-bar fields (§IV, Fig. 9): trot over 12 m of bars
 # laid crosswise and lengthwise at random. The layouts are drawn per split
 # from disjoint seed ranges (neither holds seeds 0-9, the fixed instances
-# the gains were first tuned on), so no layout is in both splits.
+# the gains were first tuned on), so no layout is in both splits. The set
+# flight_gaits crosses the same fields in the pace, jump, bound and pronk.
 #
 #   cpg-drake validate rock_bars                 # the validation split
 #   cpg-drake validate rock_bars --split tuning
@@ -38,4 +39,14 @@ sets:
     fields:
       speed_mps: {uniform: [0.8, 1.0]}
     samples: {tuning: 8, validation: 24}
+    bins: 4
+  flight_gaits:
+    description: "bars from 2 cm up to 4-6 cm high, the pace, jump, bound or pronk at 0.5-0.8 m/s (the top of their ranges), each gait with its own controller (28 s: the whole 12 m field at 0.5 m/s)"
+    overrides: {duration_s: 28.0}
+    fields:
+      cpg.gait: {choice: [pace, jump, bound, pronk]}
+      terrain.bar_height_max_m: {uniform: [0.04, 0.06]}
+      speed_mps: {uniform: [0.5, 0.8]}
+    samples: {tuning: 12, validation: 24}
+    axes: [speed_mps, terrain.bar_height_max_m]
     bins: 4
