@@ -114,7 +114,7 @@ def AccelerationLimited(previous, previous_rate, wanted, goal, max_accel,
     A module's rate is held over its tick and enters the neurons' reflex
     input through J⁻¹, so a step of ḋ is a step of J⁻¹ ḋ in the joint
     commands' velocity, and near a straight leg J⁻¹ is large (a 3 m/s
-    lift at a bound's lift-off: 14-24 rad/s at the knee)."""
+    lift at a bound's lift-off: 16-24 rad/s at the knee)."""
     previous = np.asarray(previous, dtype=float)
     previous_rate = np.asarray(previous_rate, dtype=float)
     rate = (np.asarray(wanted) - previous) / dt
