@@ -222,8 +222,11 @@ def test_html_replay(tmp_path):
 
 # --- The diagram is the whole controller -------------------------------------
 
-@pytest.mark.parametrize("name", ["speed_change", "gait_change",
-                                  "push_2000N"])
+# speed_change (47 s) is marked slow to keep the default suite under its
+# budget: gait_change already runs the commands system in the default one.
+@pytest.mark.parametrize("name", [
+    pytest.param("speed_change", marks=pytest.mark.slow), "gait_change",
+    "push_2000N"])
 def test_a_plain_simulator_runs_the_same_as_cpg_drake_run(name, tmp_path):
     """MakeQuadrupedDiagram plus one AdvanceTo from the default context is
     the run of `cpg-drake run`: commands, supervisor and pushes included."""
