@@ -222,21 +222,29 @@ def test_html_replay(tmp_path):
 
 # --- The diagram is the whole controller -------------------------------------
 
-# speed_change (47 s) is marked slow to keep the default suite under its
-# budget: gait_change already runs the commands system in the default one.
-@pytest.mark.parametrize("name", [
-    pytest.param("speed_change", marks=pytest.mark.slow), "gait_change",
-    "push_2000N"])
-def test_a_plain_simulator_runs_the_same_as_cpg_drake_run(name, tmp_path):
+# Each run is cut to 1.5 s past its event (the gait change moved from 8 s to
+# 3.5 s, the push at 4 s) to keep the default suite under its budget;
+# speed_change (the same commands system as gait_change) runs whole, slow.
+@pytest.mark.parametrize("name, text", [
+    pytest.param("speed_change", "{}", marks=pytest.mark.slow),
+    ("gait_change",
+     "{duration_s: 5.0, commands: [{time_s: 3.5, gait: walk}]}"),
+    ("push_2000N", "{duration_s: 5.5}")])
+def test_a_plain_simulator_runs_the_same_as_cpg_drake_run(name, text,
+                                                          tmp_path):
     """MakeQuadrupedDiagram plus one AdvanceTo from the default context is
     the run of `cpg-drake run`: commands, supervisor and pushes included."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
     from cpg_drake.simulation.diagram import MakeQuadrupedDiagram
-    assert main(["run", "--scenario", name, "--out", str(tmp_path)]) in (0, 1)
+    assert main(["run", "--scenario", name, "--scenario-text", text,
+                 "--out", str(tmp_path)]) in (0, 1)
     logged = np.load(tmp_path / "logs.npz")["body_pose_rpy"][:2, -1]
 
-    scenario = LoadScenario(None, name)
+    scenario = LoadScenario(None, name, text)
+    # The events happen inside the run.
+    assert all(c.time_s < scenario.duration_s for c in scenario.commands)
+    assert all(p.time_s < scenario.duration_s for p in scenario.pushes)
     built = MakeQuadrupedDiagram(scenario)
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
