@@ -156,8 +156,9 @@ def test_shipped_splits_are_disjoint_and_reproducible(name):
         overlap = SplitOverlap(suite, set_name)
         assert overlap["scenarios"] == [], (name, set_name)
         assert all(v == [] for v in overlap["values"].values()), overlap
+        runs = {}
         for split in SPLITS:
-            a = suite.SetSweep(set_name, split).Runs()
+            a = runs[split] = suite.SetSweep(set_name, split).Runs()
             b = FindSuite(name).SetSweep(set_name, split).Runs()
             assert [r.run_id for r in a] == [r.run_id for r in b]
             assert len({r.scenario_sha256 for r in a}) == len(a)
@@ -165,10 +166,9 @@ def test_shipped_splits_are_disjoint_and_reproducible(name):
             assert [r.run_id for r in suite.SetSweep(
                 set_name, split, limit=2).Runs()] == [r.run_id
                                                       for r in a[:2]]
-    if name == "rock_bars":
-        for set_name in suite.sets:
-            seeds = {split: {r.point["terrain.seed"] for r in suite.SetSweep(
-                set_name, split).Runs()} for split in SPLITS}
+        if name == "rock_bars":
+            seeds = {split: {r.point["terrain.seed"] for r in runs[split]}
+                     for split in SPLITS}
             assert max(seeds["tuning"]) < min(seeds["validation"])
             assert min(seeds["tuning"]) >= 10   # not the fixed seeds 0-9
 
