@@ -72,12 +72,15 @@ def test_walk_and_trot_keep_the_default_controller():
 def test_gait_controller_is_the_default_under_the_scenario(gait):
     s = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}}}}}")
     assert s.reflexes.posture.enabled and s.reflexes.contact_phase.enabled
-    assert not s.reflexes.rpy.enabled
+    # The pronk, which does not rock by design, keeps the RPY module.
+    rpy = gait == "pronk"
+    assert s.reflexes.rpy.enabled == rpy
     # What the scenario sets wins over the gait's design ...
     s = LoadScenario(scenario_text=f"{{cpg: {{gait: {gait}}}, reflexes: "
-                     f"{{rpy: {{enabled: true}}, posture: "
-                     f"{{enabled: false}}}}}}")
-    assert s.reflexes.rpy.enabled and not s.reflexes.posture.enabled
+                     f"{{rpy: {{enabled: {str(not rpy).lower()}}}, "
+                     f"posture: {{enabled: false}}}}}}")
+    assert s.reflexes.rpy.enabled == (not rpy)
+    assert not s.reflexes.posture.enabled
     assert s.reflexes.contact_phase.enabled
     # ... and the switch turns the design off: the plain defaults (the
     # pace's design also raises its step to 0.10 m).

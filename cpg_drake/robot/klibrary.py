@@ -130,6 +130,16 @@ _BOUND = {**_BEYOND_PAPER,
                            **_BEYOND_PAPER["reflexes"]["foot_placement"],
                            "hip_velocity": True}}}
 
+# The pronk's legs move together, so it does not rock by design and keeps
+# the RPY balance module (Eq. 6) that next.yaml holds off for the rocking
+# gaits. A side push lands it on one pair; with the module that pair's
+# stance rolls the body half as fast and it lifts off at -13° instead of
+# -33° (push:sides, 2000 N at 0.55 m/s, tuning split: 5/12 with it, 0/12
+# without), at a net cost of transport 8-32% higher (docs/gaits.md).
+_PRONK_CONTROLLER = {**_BEYOND_PAPER,
+                     "reflexes": {**_BEYOND_PAPER["reflexes"],
+                                  "rpy": {"enabled": True}}}
+
 # A short trot period keeps the open-loop trot from toppling about its
 # support diagonal; four-foot overlap (β = 0.6) damps the slow roll mode at
 # low speed and, measured over 10 rock-bar seeds, turns 5/10 crossings into
@@ -156,7 +166,7 @@ GAIT_MOTIONS = {
                         learned_plan=True),
     "pronk": GaitMotion(period=0.4, duty_factor=0.6, max_speed=1.2,
                         speed_range=(0.3, 0.8), design=_PRONK,
-                        common_clock=True, controller=_BEYOND_PAPER),
+                        common_clock=True, controller=_PRONK_CONTROLLER),
 }
 SPEED_STEP = 0.1
 DEFAULT_STEP_HEIGHTS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.14, 0.16)
