@@ -171,7 +171,8 @@ class Terrain:
             x0, x1, x2, x3 = _SlopeBreaks(c)
             z = np.clip(np.minimum((x - x0) * tan, (x3 - x) * tan), 0.0,
                         c.slope_height_m)
-            return np.where(np.abs(y) <= 0.5 * c.slope_width_m, z, 0.0)
+            half_width = TerrainFootprint(c)[2]
+            return np.where(np.abs(y) <= half_width, z, 0.0)
         bounds = self._BarBounds()
         if bounds.shape[0] == 0:
             return np.zeros(x.shape)
@@ -292,8 +293,7 @@ def _Spacings(rng, start, stop, c):
 def _RockBarBoxes(c: TerrainConfig) -> list:
     rng = np.random.default_rng(c.seed)
     w = c.bar_width_m
-    x_start, x_stop = c.bars_start_x_m, c.bars_start_x_m + c.bars_length_m
-    half = 0.5 * c.bars_width_m
+    x_start, x_stop, half = TerrainFootprint(c)
     xs = _Spacings(rng, x_start, x_stop, c)
     ys = _Spacings(rng, -half, half, c)
     # Center the lengthwise lines in the field.
