@@ -171,12 +171,18 @@ def test_the_wait_is_to_the_next_candidate_and_at_most_one_period():
 
 def test_the_supervisor_holds_while_a_gait_waits_and_through_its_blend():
     trot, pronk = GaitIndex("trot"), GaitIndex("pronk")
-    holding, command = HoldForGaitBlend(False, [pronk, 0.6], [trot, -1.0],
-                                        4.1)
+    holding, command = HoldForGaitBlend(False, [pronk, 0.6],
+                                        [trot, -1.0, pronk], 4.1)
     assert holding and list(command) == [trot, 0.6]
-    assert HoldForGaitBlend(False, [pronk, 0.6], [pronk, 4.6], 4.5)[0]
-    assert not HoldForGaitBlend(False, [pronk, 0.6], [pronk, 4.6], 4.7)[0]
-    assert HoldForGaitBlend(True, [pronk, 0.6], [pronk, 4.6], 4.7)[0]
+    assert HoldForGaitBlend(False, [pronk, 0.6], [pronk, 4.6, pronk], 4.5)[0]
+    assert not HoldForGaitBlend(False, [pronk, 0.6], [pronk, 4.6, pronk],
+                                4.7)[0]
+    assert HoldForGaitBlend(True, [pronk, 0.6], [pronk, 4.6, pronk], 4.7)[0]
+    # A via gait (the trot, on the way to the pronk) dwelling after its
+    # blend: the commander heads for the trot, nothing waits.
+    holding, command = HoldForGaitBlend(False, [pronk, 0.6],
+                                        [trot, 4.6, trot], 4.7)
+    assert not holding and list(command) == [trot, 0.6]
 
 
 # --- The commander -----------------------------------------------------------
@@ -190,7 +196,7 @@ def _PhaseCommander(phase, commands, config=None):
         config, MakeCpgParams(config, 0.5), 0.5,
         gaits=[c.gait for c in commands if c.gait], update_period_s=0.1,
         command_times=source.command_times,
-        phase_checks_from_s=PhaseChecksFrom(config, commands)))
+        checks_from_s=PhaseChecksFrom(config, commands)))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
     phases = builder.AddSystem(ConstantVectorSource(np.asarray(phase, float)))
@@ -217,7 +223,8 @@ def test_a_gait_command_at_its_switch_phase_is_taken_in_at_once():
     assert commander.Gait(context) == "pronk"
     assert _OffsetBlendStart(commander, context) == (0.5, 0.4)
     blend = commander.get_gait_blend_output_port().Eval(context)
-    np.testing.assert_allclose(blend, [GaitIndex("pronk"), 0.9])
+    np.testing.assert_allclose(blend, [GaitIndex("pronk"), 0.9,
+                                       GaitIndex("pronk")])
 
 
 def test_a_gait_command_waits_at_most_one_old_period():
@@ -233,7 +240,8 @@ def test_a_gait_command_waits_at_most_one_old_period():
     k = commander.KVector(context)
     assert k["gait"] == "trot" and k["command_mps"] == 0.5
     blend = commander.get_gait_blend_output_port().Eval(context)
-    np.testing.assert_allclose(blend, [GaitIndex("trot"), -1.0])
+    np.testing.assert_allclose(blend, [GaitIndex("trot"), -1.0,
+                                       GaitIndex("pronk")])
     simulator.AdvanceTo(1.005)
     k = commander.KVector(context)
     assert k["gait"] == "pronk" and k["command_mps"] == 0.6
@@ -258,7 +266,7 @@ def test_phase_checks_leave_the_stride_adjustment_to_the_ticks():
     commander = CpgCommander(config, MakeCpgParams(config, 0.5), 0.5,
                              gaits=["pronk"], update_period_s=0.1,
                              command_times=[0.35],
-                             phase_checks_from_s=0.35)
+                             checks_from_s=0.35)
     assert commander.LooksAtAdjustment(0.35)
     assert commander.LooksAtAdjustment(0.4)
     assert not commander.LooksAtAdjustment(0.36)
@@ -266,7 +274,7 @@ def test_phase_checks_leave_the_stride_adjustment_to_the_ticks():
         dataclasses.replace(config, gait_switch="immediate"),
         MakeCpgParams(config, 0.5), 0.5, gaits=["pronk"],
         update_period_s=0.1, command_times=[0.35],
-        phase_checks_from_s=None)
+        checks_from_s=None)
     assert immediate.LooksAtAdjustment(0.36)
 
 

@@ -22,9 +22,10 @@ from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 from cpg_drake.control.commands import CommandEvent, CommandSource
 from cpg_drake.control.compliance import FootCompliance
 from cpg_drake.control.contact_phase import ContactPhaseFeedback
-from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
-                                             PhaseChecksFrom,
+from cpg_drake.control.cpg_commander import (CommanderChecksFrom,
+                                             CpgCommander, CpgConfig,
                                              MakeCpgParams, MakeHopfParams)
+from cpg_drake.control.gait_route import RoutedGaits
 from cpg_drake.control.reflex_config import ReflexConfig
 from cpg_drake.control.foot_offsets import FootOffsetReflex
 from cpg_drake.control.foot_placement import FootPlacementReflex
@@ -234,8 +235,10 @@ def AddCpgController(builder: DiagramBuilder, plant,
             commander looks at its stride adjustment then).
     """
     params = MakeCpgParams(config, speed_mps)
-    gaits = [c.gait for c in commands if c.gait]
-    checks_from = PhaseChecksFrom(config, commands)
+    gaits = [c.gait for c in sorted(commands, key=lambda c: c.time_s)
+             if c.gait]
+    gaits += RoutedGaits(config.gait_routes, config.gait, gaits)
+    checks_from = CommanderChecksFrom(config, commands)
     hopf = None
     units = []
     if config.model == "hopf":
@@ -264,7 +267,7 @@ def AddCpgController(builder: DiagramBuilder, plant,
         update_period_s=update_period_s,
         command_times=source.command_times,
         stride_transition_s=stride_transition_s,
-        phase_checks_from_s=checks_from))
+        checks_from_s=checks_from))
     builder.Connect(source.get_command_output_port(),
                     commander.get_command_input_port())
     if commander.phase_switch:
@@ -467,9 +470,10 @@ def AddWalkingSupervisor(builder: DiagramBuilder, sensors: SensorGroup,
                     supervisor.GetInputPort("command"))
     builder.Connect(supervisor.get_stride_adjustment_output_port(),
                     cpg.commander.get_stride_adjustment_input_port())
-    if cpg.commander.phase_switch:
-        # A gait command may wait for the legs' phases: the supervisor
-        # holds its integral until the blend of the gait in force ends.
+    if cpg.commander.phase_switch or cpg.commander.checks:
+        # A gait command may wait for the legs' phases or go through a via
+        # gait: the supervisor holds its integral while the gait the
+        # commander heads for waits and through each blend.
         builder.Connect(cpg.commander.get_gait_blend_output_port(),
                         supervisor.GetInputPort("gait_blend"))
     return supervisor

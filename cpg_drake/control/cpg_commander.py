@@ -45,6 +45,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from cpg_drake.control.commands import GAIT_NAMES, GaitIndex, GaitName
+from cpg_drake.control.gait_route import (GaitRoutesConfig, RouteChecksFrom,
+                                          RouteCommand)
 from cpg_drake.control.gait_switch import SwitchNow, SwitchPhases
 from cpg_drake.cpg.gaits import GAITS, GetGait
 from cpg_drake.cpg.hopf import HopfParams, ReflexRate
@@ -139,9 +141,11 @@ class CpgConfig:
                              "within one old-gait period; cpg_drake.control."
                              "gait_switch, docs/gaits.md)",
                              choices=GAIT_SWITCHES)
-    gait_switch_check_s: float = Field(0.01, "with gait_switch: phase, how "
-                                       "often a pending gait command "
-                                       "checks the legs' phases", gt=0)
+    gait_switch_check_s: float = Field(0.01, "how often a pending gait "
+                                       "command is looked at: the legs' "
+                                       "phases (gait_switch: phase) and "
+                                       "the end of a via gait's dwell "
+                                       "(gait_routes)", gt=0)
     # Measured over the 150 runs of the transition matrix (docs/gaits.md):
     # turned, the transition time of the runs that pass both ways falls
     # from 0.59 to 0.24 s (46 shorter, 9 longer) and 120 pass against 116.
@@ -156,6 +160,15 @@ class CpgConfig:
         "oscillators couple relative phases only, so either is the same "
         "to them)",
         choices=GAIT_OFFSETS)
+    # Measured over the 150 runs of the transition matrix (docs/gaits.md,
+    # "Out of the bound and the jump through a third gait").
+    gait_routes: GaitRoutesConfig = Field(
+        factory=GaitRoutesConfig, doc="how each gait's run-time changes go: "
+        "through which gait, and to which gaits directly all the same "
+        "(cpg_drake.control.gait_route)")
+    gait_via_dwell_s: float = Field(0.4, "how long a via gait runs after "
+                                    "its blend before the blend to the "
+                                    "commanded gait starts", ge=0)
     startup_s: float = Field(1.5, "time over which the speed ramps from 0 "
                              "to speed_mps", ge=0)
     # Off by default: the default controller's trot and walk (and every
@@ -302,6 +315,18 @@ def PhaseChecksFrom(config: CpgConfig, commands) -> typing.Optional[float]:
     return None
 
 
+def CommanderChecksFrom(config: CpgConfig,
+                        commands) -> typing.Optional[float]:
+    """When the commander starts its checks every ``gait_switch_check_s``:
+    at the first gait command that waits for the legs' phases
+    (``PhaseChecksFrom``) or goes through a via gait (``gait_route.
+    RouteChecksFrom``: the end of the via's dwell); None: neither."""
+    times = [t for t in (PhaseChecksFrom(config, commands),
+                         RouteChecksFrom(config.gait_routes, config.gait,
+                                         commands)) if t is not None]
+    return min(times) if times else None
+
+
 class CpgCommander(LeafSystem):
     """The k vector and the CPG units' targets (see the module).
 
@@ -334,8 +359,11 @@ class CpgCommander(LeafSystem):
         duty_factor (1): the stance fraction β of the pattern now running:
             the gait's, blended (smoothstep, as the patterns) over
             ``gait_transition_s`` after a gait command.
-        gait_blend (2): [gait index in force, when its blend ends (s;
-            -1 before any gait change)].
+        gait_blend (3): [gait index in force, when its blend ends (s;
+            -1 before any gait change), the gait index the commander is
+            heading for now: the command's, or the via gait on the way
+            to it, or the gait in force while a via gait dwells
+            (``cpg.gait_routes``)].
     """
 
     def __init__(self, config: CpgConfig, params: typing.Sequence[CpgParams],
@@ -343,7 +371,7 @@ class CpgCommander(LeafSystem):
                  update_period_s: typing.Optional[float] = None,
                  command_times: typing.Sequence[float] = (),
                  stride_transition_s: float = 0.2,
-                 phase_checks_from_s: typing.Optional[float] = None):
+                 checks_from_s: typing.Optional[float] = None):
         """
         Args:
             config: The CPG config (gait, step height, transitions, ...).
@@ -355,9 +383,10 @@ class CpgCommander(LeafSystem):
             update_period_s: How often to look at the stride adjustment
                 (the supervisor's period); None: only at command times.
             command_times: When the command changes (``CommandSource``).
-            phase_checks_from_s: With ``gait_switch: phase``, when the
-                commander starts checking the legs' phases, every
-                ``gait_switch_check_s`` (``PhaseChecksFrom``; None: no
+            checks_from_s: When the commander starts checking the legs'
+                phases (``gait_switch: phase``) and the end of a via
+                gait's dwell (``cpg.gait_routes``), every
+                ``gait_switch_check_s`` (``CommanderChecksFrom``; None: no
                 checks, a waiting gait command is looked at only at the
                 command times and the supervisor's ticks).
         """
@@ -418,10 +447,11 @@ class CpgCommander(LeafSystem):
         self._switch = self.DeclareDiscreteState(BasicVector(
             [GaitIndex(gait), 0.0, np.nan]))
         self._gait_phase_port = self.DeclareVectorInputPort("gait_phase", 4)
+        # [1 while the gait in force was entered on the way to another
+        # (``cpg.gait_routes``)].
+        self._route = self.DeclareDiscreteState(BasicVector([0.0]))
         self._gait_blend_port = self.DeclareVectorOutputPort(
-            "gait_blend", 2, self._CalcGaitBlend,
-            prerequisites_of_calc={self.discrete_state_ticket(self._k),
-                                   self.discrete_state_ticket(self._duty)})
+            "gait_blend", 3, self._CalcGaitBlend)
         self._phase_switch = config.gait_switch == "phase"
         # The common phases at which each pair's blend may start.
         self._switch_phases = {
@@ -431,11 +461,11 @@ class CpgCommander(LeafSystem):
             if old != new} if self._phase_switch else {}
         self._update_period_s = update_period_s
         self._command_times = sorted(set(float(t) for t in command_times))
-        self._checks = self._phase_switch and phase_checks_from_s is not None
+        self._checks = checks_from_s is not None
         if self._checks:
             self.DeclarePeriodicDiscreteUpdateEvent(
                 period_sec=config.gait_switch_check_s,
-                offset_sec=float(phase_checks_from_s),
+                offset_sec=float(checks_from_s),
                 update=self._Update)
         if update_period_s is not None:
             self.DeclarePeriodicDiscreteUpdateEvent(
@@ -481,6 +511,12 @@ class CpgCommander(LeafSystem):
         """Whether a gait command waits for the legs' phases
         (``gait_switch: phase``)."""
         return self._phase_switch
+
+    @property
+    def checks(self) -> bool:
+        """Whether the commander looks every ``gait_switch_check_s`` (for
+        the legs' phases or the end of a via gait's dwell)."""
+        return self._checks
 
     @property
     def gait_transition_s(self) -> float:
@@ -646,9 +682,20 @@ class CpgCommander(LeafSystem):
 
     def _CalcGaitBlend(self, context, output):
         end = self._GaitBlendEnd(context)
-        output.SetFromVector([
-            context.get_discrete_state(self._k).get_value()[0],
-            end if np.isfinite(end) else -1.0])
+        in_force = context.get_discrete_state(self._k).get_value()[0]
+        heading, _ = self._RouteCommand(context)
+        output.SetFromVector([in_force, end if np.isfinite(end) else -1.0,
+                              heading[0]])
+
+    def _RouteCommand(self, context):
+        """(command to act on, routed) now (``gait_route.RouteCommand``)."""
+        k = context.get_discrete_state(self._k).get_value()
+        return RouteCommand(
+            context.get_time(), self._command_port.Eval(context),
+            GaitName(k[0]),
+            bool(context.get_discrete_state(self._route).get_value()[0]),
+            self._GaitBlendEnd(context), self._config.gait_routes,
+            self._config.gait_via_dwell_s)
 
     def _GaitPhase(self, context):
         if not self._gait_phase_port.HasValue(context):
@@ -680,7 +727,9 @@ class CpgCommander(LeafSystem):
             adjustment = self._adjustment_port.Eval(context)
         else:
             adjustment = np.zeros(2)
-        command = self._command_port.Eval(context)
+        command, routed = self._RouteCommand(context)
+        discrete_state.get_mutable_vector(self._route).SetAtIndex(
+            0, float(routed))
         k_now = context.get_discrete_state(self._k).get_value()
         if self._phase_switch:
             command, switch = self.PhaseCommand(

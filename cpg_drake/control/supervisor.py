@@ -217,11 +217,12 @@ def GaitChange(gait_state, gait: float, t: float, blend_s: float):
 
 def HoldForGaitBlend(holding: bool, command, gait_blend, t: float):
     """(holding, command with the gait in force) given the commander's
-    ``gait_blend`` [gait index in force, when its blend ends]: the
-    integral is also held while the commanded gait waits and until the
-    blend of the gait in force ends."""
-    in_force, blend_end = (float(v) for v in gait_blend)
-    waiting = int(round(float(command[0]))) != int(round(in_force))
+    ``gait_blend`` [gait index in force, when its blend ends, gait it is
+    heading for]: the integral is also held while the gait it heads for
+    waits (for the legs' phases) and until the blend of the gait in force
+    ends; not while a via gait dwells (it heads for the gait in force)."""
+    in_force, blend_end, heading = (float(v) for v in gait_blend)
+    waiting = int(round(heading)) != int(round(in_force))
     holding = bool(holding or waiting or t < blend_end + 1e-9)
     return holding, np.array([in_force, float(command[1])])
 
@@ -245,9 +246,10 @@ class WalkingSupervisor(LeafSystem):
         body_velocity (6): v_WB and ω_WB in W.
         command (2): [gait index, commanded speed (m/s)]
             (``CommandSource``).
-        gait_blend (2): [gait index in force, when its blend ends]
-            (``CpgCommander``, with ``gait_switch: phase``); unconnected:
-            the command's gait is in force from its time.
+        gait_blend (3): [gait index in force, when its blend ends, gait
+            index it heads for] (``CpgCommander``, with ``gait_switch:
+            phase`` or a routed gait command, ``cpg.gait_routes``);
+            unconnected: the command's gait is in force from its time.
         stride_adjustment (2): [speed boost (negative: a slow-down while
             off heading), right-minus-left speed difference] (m/s), what
             the ``CpgCommander`` adds to the commanded speed per side.
@@ -257,9 +259,10 @@ class WalkingSupervisor(LeafSystem):
     speed loop's integral is held at zero: the distance the old gait made
     or lost says nothing of the new gait's stride, and the blend's own
     slow-down is not one to make up. With ``gait_blend`` connected (a
-    gait command may wait for the legs' phases) it is also held while the
-    commanded gait is not yet in force and until that blend ends, and the
-    speed range is the gait in force's.
+    gait command may wait for the legs' phases, or go through a via gait)
+    it is also held through each blend of the gait in force and while the
+    gait the commander heads for is not yet in force, and the speed range
+    is the gait in force's.
     """
 
     def __init__(self, heading: HeadingConfig, speed: SpeedControlConfig,
@@ -283,7 +286,7 @@ class WalkingSupervisor(LeafSystem):
         self._pose_port = self.DeclareVectorInputPort("body_pose_rpy", 6)
         self._velocity_port = self.DeclareVectorInputPort("body_velocity", 6)
         self._command_port = self.DeclareVectorInputPort("command", 2)
-        self._gait_blend_port = self.DeclareVectorInputPort("gait_blend", 2)
+        self._gait_blend_port = self.DeclareVectorInputPort("gait_blend", 3)
         self._adjustment = self.DeclareDiscreteState(BasicVector([0.0, 0.0]))
         self._filters = self.DeclareDiscreteState(
             BasicVector([0.0, 0.0, 0.0, 0.0]))
