@@ -233,7 +233,9 @@ def _Default(value) -> str:
     if isinstance(value, str):
         return repr(value) if value else "''"
     if isinstance(value, list):
-        return "[]" if not value else f"{len(value)} entries"
+        if all(isinstance(v, (str, int, float)) for v in value):
+            return "[" + ", ".join(str(v) for v in value) + "]"
+        return f"{len(value)} entries"
     return str(value)
 
 
