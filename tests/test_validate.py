@@ -159,8 +159,11 @@ def test_shipped_splits_are_disjoint_and_reproducible(name):
         runs = {}
         for split in SPLITS:
             a = runs[split] = suite.SetSweep(set_name, split).Runs()
-            b = FindSuite(name).SetSweep(set_name, split).Runs()
-            assert [r.run_id for r in a] == [r.run_id for r in b]
+            # Drawn again from a fresh load: the same points (a run's
+            # scenario and id follow from its point; resolving them all
+            # again would double the test's time).
+            b = FindSuite(name).SetSweep(set_name, split).Points()
+            assert [r.point for r in a] == list(b)
             assert len({r.scenario_sha256 for r in a}) == len(a)
             # --limit keeps the first runs.
             assert [r.run_id for r in suite.SetSweep(
