@@ -118,19 +118,27 @@ def RouteCommand(t: float, command, in_force: str, routed: bool,
     return command, False
 
 
+def _RoutedChanges(via: GaitRoutesConfig, start: str, changes):
+    """(time, via gait) of each routed change in ``changes``, (time, gait)
+    pairs in command order, from the gait ``start``."""
+    out = []
+    old = GetGait(start).name
+    for t, g in changes:
+        new = GetGait(g).name
+        through = via.Via(old, new) if new != old else None
+        if through is not None:
+            out.append((t, through))
+        old = new
+    return out
+
+
 def RoutedGaits(via: GaitRoutesConfig, start: str,
                 gaits: typing.Sequence[str]) -> typing.List[str]:
     """The via gaits the changes from ``start`` through the gaits
     ``gaits`` (in command order) go through, in order of first use."""
-    out = []
-    old = GetGait(start).name
-    for g in gaits:
-        new = GetGait(g).name
-        through = via.Via(old, new) if new != old else None
-        if through is not None and through not in out:
-            out.append(through)
-        old = new
-    return out
+    vias = [v for _, v in _RoutedChanges(via, start,
+                                         ((None, g) for g in gaits))]
+    return list(dict.fromkeys(vias))
 
 
 def RouteChecksFrom(via: GaitRoutesConfig, start: str,
@@ -139,12 +147,7 @@ def RouteChecksFrom(via: GaitRoutesConfig, start: str,
     gait ``start``) that goes through a via gait: from then the commander
     looks every ``gait_switch_check_s`` for the end of the via's dwell
     (None: no command is routed)."""
-    old = GetGait(start).name
-    for c in sorted(commands, key=lambda c: c.time_s):
-        if not c.gait:
-            continue
-        new = GetGait(c.gait).name
-        if new != old and via.Via(old, new) is not None:
-            return float(c.time_s)
-        old = new
-    return None
+    routed = _RoutedChanges(via, start, (
+        (float(c.time_s), c.gait)
+        for c in sorted(commands, key=lambda c: c.time_s) if c.gait))
+    return routed[0][0] if routed else None
