@@ -89,6 +89,40 @@ def test_rpy_balance_is_equation_6():
     assert not np.any(_Output(RpyBalanceReflex(off), analysis))
 
 
+def test_rpy_balance_rate_term_and_swing_gain():
+    """τ_d ω × p_i is taken off each shoulder's error; the swinging legs'
+    part is scaled by swing_gain (-1: the opposite way)."""
+    config = RpyBalanceConfig(enabled=True, k_rpy=2.0, reflex_time_s=0.05,
+                              max_foot_speed_mps=100.0, rate_gain_s=0.1)
+    rpy = np.radians([3.0, -2.0, 10.0])
+    R = RotationRpy(rpy)
+    R_d = RotationRpy((0.0, 0.0, rpy[2]))
+    omega_B = np.array([0.8, -0.3, 0.2])
+    analysis = _Analysis(rpy=rpy, R_WB=R, R_desired=R_d, rpy_active=True,
+                         omega_B=omega_B)
+    r = _Output(RpyBalanceReflex(config), analysis)
+    for leg in range(4):
+        p_i = analysis.p_BH[leg]
+        error = (R_d - R) @ p_i - 0.1 * R @ np.cross(omega_B, p_i)
+        v = -2.0 * R.T @ error / 0.05
+        np.testing.assert_allclose(r[:, leg], _Jinv(leg) @ v, atol=1e-9)
+    # Without the rate term, Eq. 6 whatever the body's turning.
+    plain = _Output(RpyBalanceReflex(dataclasses.replace(
+        config, rate_gain_s=0.0)), analysis)
+    still = _Output(RpyBalanceReflex(dataclasses.replace(
+        config, rate_gain_s=0.0)), dataclasses.replace(
+            analysis, omega_B=np.zeros(3)))
+    np.testing.assert_allclose(plain, still, atol=1e-12)
+    swing = np.array([True, False, False, True])
+    flipped = _Output(RpyBalanceReflex(dataclasses.replace(
+        config, swing_gain=-1.0)), dataclasses.replace(analysis,
+                                                       in_swing=swing))
+    np.testing.assert_allclose(flipped[:, swing], -r[:, swing], atol=1e-12)
+    np.testing.assert_allclose(flipped[:, ~swing], r[:, ~swing], atol=1e-12)
+    with pytest.raises(ValueError, match="reflexes.rpy.swing_gain"):
+        dataclasses.replace(config, swing_gain=2.0).Validate()
+
+
 def test_collision_is_equation_7_and_its_variants():
     f = np.array([-300.0, 20.0, 150.0])          # off a bar's face, on LH
     active = np.array([False, False, True, False])

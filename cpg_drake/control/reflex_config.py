@@ -37,7 +37,16 @@ class RpyBalanceConfig:
     retract_gain: float = Field(1.0, "scale of the foot-up (retracting) "
                                 "part of the reflex", unit="", ge=0, le=1)
     stance_legs_only: bool = Field(False, "leave the swinging legs alone")
+    swing_gain: float = Field(1.0, "scale of the reflex on the swinging "
+                              "legs (1: Eq. 6; 0: as stance_legs_only; "
+                              "-1: the swinging feet are held level in W "
+                              "instead, so that they land together)",
+                              unit="", ge=-1, le=1)
     reflex_time_s: float = Field(0.02, "T_reflex of Eq. 6", gt=0)
+    rate_gain_s: float = Field(0.0, "τ_d: each shoulder's error is "
+                               "(R_desired - R_real) p_i - τ_d ω × p_i, "
+                               "damping the body's turning (0: Eq. 6)",
+                               ge=0)
     max_foot_speed_mps: float = Field(10.0, "cap on each foot's reflex "
                                       "speed", gt=0)
     deadband_deg: float = Field(0.3, "attitude error below which the "

@@ -103,6 +103,10 @@ class RpyBalanceReflex(_ReflexModule):
             return np.zeros((NUM_LEGS, 3))
         c = self._config
         shoulder_W = (analysis.R_desired - analysis.R_WB) @ analysis.p_BH.T
+        if c.rate_gain_s > 0.0:
+            # Less the way the body's turning carries each shoulder.
+            shoulder_W = shoulder_W - c.rate_gain_s * analysis.R_WB @ \
+                np.cross(analysis.omega_B, analysis.p_BH).T
         v = -c.k_rpy * (analysis.R_WB.T @ shoulder_W).T / c.reflex_time_s
         # Foot up relative to the body (in W) retracts the leg.
         up_B = analysis.R_WB.T[:, 2]
@@ -110,6 +114,8 @@ class RpyBalanceReflex(_ReflexModule):
         v = v - np.outer((1.0 - c.retract_gain) * np.maximum(up, 0.0), up_B)
         if c.stance_legs_only:
             v = v * ~analysis.in_swing[:, None]
+        elif c.swing_gain != 1.0:
+            v = v * np.where(analysis.in_swing, c.swing_gain, 1.0)[:, None]
         return CapSpeed(v, c.max_foot_speed_mps)
 
 
