@@ -30,6 +30,8 @@ EXPECTED_FILES = {
                           "perturbation.png", "patterns.png",
                           "transitions.png", "flat_runs.png",
                           "run_hopf/metrics.json"],
+    "05_gaits": ["gaits.png", "footfalls.png", "gait_change.png",
+                 "change_routed/metrics.json"],
 }
 
 
