@@ -17,6 +17,7 @@ from cpg_drake.control.cpg_commander import (CpgCommander, CpgConfig,
                                              MakeCpgParams)
 from cpg_drake.control.supervisor import (GaitChange, HeadingConfig,
                                           HeadingError, SpeedBoost,
+                                          SpeedGain,
                                           SpeedControlConfig,
                                           WalkingSupervisor)
 from cpg_drake.cpg.kernel import BlendEnd, BlendFields, TargetsLayout
@@ -193,6 +194,29 @@ def test_the_speed_integral_is_zero_or_held_through_a_gait_blend(mode):
         _, expected = SpeedBoost(speed, expected, t, 0.2, 0.5)
     np.testing.assert_allclose(filters.get_value(), expected)
     assert filters.GetAtIndex(0) == pytest.approx(held + 0.3 * 0.2)
+
+
+def test_the_gait_change_gain_holds_until_the_recovery_after_the_blend():
+    speed = SpeedControlConfig(gait_change_kp=0.8,
+                               gait_change_recovery_s=2.0)
+    walk = GaitIndex("walk")
+    # No change yet, or none set: kp.
+    assert SpeedGain(speed, 5.0, [walk, -math.inf], -1.0, 0.4) == speed.kp
+    assert SpeedGain(SpeedControlConfig(), 5.0, [walk, 4.0], -1.0,
+                     0.4) == SpeedControlConfig().kp
+    # From the change until 2 s after its blend (0.4 s) ...
+    for t, kp in ((3.9, speed.kp), (4.0, 0.8), (6.4, 0.8), (6.5, speed.kp)):
+        assert SpeedGain(speed, t, [walk, 4.0], -1.0, 0.4) == kp, t
+    # ... or after the commander's later blend end (a via gait's route).
+    assert SpeedGain(speed, 6.5, [walk, 4.0], 5.2, 0.4) == 0.8
+    assert SpeedGain(speed, 7.3, [walk, 4.0], 5.2, 0.4) == speed.kp
+    # The gain enters the PI boost in place of kp.
+    filters = np.array([0.0, 0.3, 1.0, 0.0])
+    boost, _ = SpeedBoost(speed, filters, 0.1, 0.3, 0.5, kp=0.8)
+    integral = 0.2 * 0.1
+    assert boost == pytest.approx(0.8 * 0.2 + speed.ki_per_s * integral)
+    assert SpeedBoost(speed, filters, 0.1, 0.3, 0.5)[0] == pytest.approx(
+        speed.kp * 0.2 + speed.ki_per_s * integral)
 
 
 # --- CpgCommander ------------------------------------------------------------

@@ -23,6 +23,7 @@ changed) is discrete state, changed only by its update.
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -118,6 +119,15 @@ class SpeedControlConfig:
                                          "heading error is larger (the "
                                          "robot is not facing where it "
                                          "goes)", gt=0)
+    gait_change_kp: typing.Optional[float] = Field(
+        None, "kp from a gait command until gait_change_recovery_s after "
+        "the end of its last blend: the new gait comes out of the blend's "
+        "dip at its own stride, which the loop's integral, held through "
+        "the blend, has not learnt yet (null: kp)", unit="", ge=0)
+    gait_change_recovery_s: float = Field(2.0, "how long after a gait "
+                                          "change's last blend "
+                                          "gait_change_kp stays in force",
+                                          ge=0)
 
     def Validate(self, prefix: str = "speed_control") -> None:
         """Raises ValueError naming the first bad field (under ``prefix``)."""
@@ -174,10 +184,12 @@ def SlowDown(config: HeadingConfig, error: float, commanded: float) -> float:
 
 
 def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
-               forward_speed: float, commanded: float):
+               forward_speed: float, commanded: float,
+               kp: typing.Optional[float] = None):
     """The PI speed boost (m/s) at time t, and the new filter state.
 
-    ``filters`` is [integral, speed estimate, has estimate, last t].
+    ``filters`` is [integral, speed estimate, has estimate, last t];
+    ``kp``: the proportional gain (None: ``config.kp``).
     """
     c = config
     integral, estimate, has_estimate, last_t = (float(v) for v in filters)
@@ -196,7 +208,8 @@ def SpeedBoost(config: SpeedControlConfig, filters: np.ndarray, t: float,
     floor = c.max_slowdown_mps if c.max_slowdown_mps > 0 else c.max_boost_mps
     integral = float(np.clip(integral, -floor / ki, c.max_boost_mps / ki))
     lowest = -min(c.max_slowdown_mps, max(commanded, 0.0))
-    boost = float(np.clip(c.kp * error + c.ki_per_s * integral, lowest,
+    kp = c.kp if kp is None else kp
+    boost = float(np.clip(kp * error + c.ki_per_s * integral, lowest,
                           c.max_boost_mps))
     return boost, np.array([integral, estimate, 1.0, t])
 
@@ -213,6 +226,24 @@ def GaitChange(gait_state, gait: float, t: float, blend_s: float):
         changed_at = t
     state = np.array([float(gait), changed_at])
     return bool(t < changed_at + blend_s + 1e-9), state
+
+
+def SpeedGain(config: SpeedControlConfig, t: float, gait_state,
+              blend_end: float, blend_s: float) -> float:
+    """kp at time t: ``gait_change_kp`` from the last gait change (the
+    gait state [gait seen, when it changed]) until
+    ``gait_change_recovery_s`` after the later of its blend's end
+    (``blend_s`` after it) and ``blend_end`` (the commander's, -inf:
+    none); ``kp`` otherwise."""
+    c = config
+    if c.gait_change_kp is None:
+        return c.kp
+    seen, changed_at = (float(v) for v in gait_state)
+    if seen < 0.0 or not np.isfinite(changed_at) or t < changed_at:
+        return c.kp
+    end = max(changed_at + blend_s, blend_end)
+    return c.gait_change_kp if t < end + c.gait_change_recovery_s + 1e-9 \
+        else c.kp
 
 
 def HoldForGaitBlend(holding: bool, command, gait_blend, t: float):
@@ -307,9 +338,10 @@ class WalkingSupervisor(LeafSystem):
         return self._heading.update_period_s
 
     def Adjustment(self, t: float, pose, velocity, command, adjustment,
-                   filters):
+                   filters, kp: typing.Optional[float] = None):
         """One tick (pure): the new [boost, difference] and filter state,
-        from the previous ones."""
+        from the previous ones (``kp``: the speed loop's, None: the
+        config's)."""
         adjustment = np.array(adjustment, dtype=float)
         filters = np.array(filters, dtype=float)
         if not (np.all(np.isfinite(pose)) and
@@ -329,7 +361,7 @@ class WalkingSupervisor(LeafSystem):
         if self._speed.enabled:
             forward = velocity[0] * math.cos(yaw) + velocity[1] * math.sin(yaw)
             new_boost, filters = SpeedBoost(self._speed, filters, t,
-                                            float(forward), commanded)
+                                            float(forward), commanded, kp)
             if abs(error) > math.radians(self._speed.max_heading_error_deg):
                 new_boost = min(new_boost, 0.0)
         # Heading first: keep the boost within the library's range with
@@ -350,9 +382,14 @@ class WalkingSupervisor(LeafSystem):
         holding, gait_change = GaitChange(
             context.get_discrete_state(self._gait_change).get_value(),
             command[0], t, self._gait_transition_s)
+        blend_end = -math.inf
         if self._gait_blend_port.HasValue(context):
-            holding, command = HoldForGaitBlend(
-                holding, command, self._gait_blend_port.Eval(context), t)
+            gait_blend = self._gait_blend_port.Eval(context)
+            holding, command = HoldForGaitBlend(holding, command, gait_blend,
+                                                t)
+            blend_end = float(gait_blend[1])
+        kp = SpeedGain(self._speed, t, gait_change, blend_end,
+                       self._gait_transition_s)
         held = float(filters[0]) if self._speed.gait_change_integral == \
             "hold" else 0.0
         if holding:
@@ -362,7 +399,7 @@ class WalkingSupervisor(LeafSystem):
             t, self._pose_port.Eval(context),
             self._velocity_port.Eval(context), command,
             context.get_discrete_state(self._adjustment).get_value(),
-            filters)
+            filters, kp)
         if holding:
             filters[0] = held
         state.get_mutable_discrete_state(self._gait_change).SetFromVector(
