@@ -6,7 +6,7 @@ at a common speed (issue 14), and a 6x6 figure of the outcomes.
         [--switch 4 | --switches 4 4.08 ...] [--duration 8]
         [--controller next|gait] [--out DIR] [--overrides YAML]
         [--pairs A:B ...] [--gait-switch immediate|phase] [--workers N]
-        [--reuse [--rejudge]] [--quick]
+        [--reuse [--rejudge]] [--compare BASELINE_DIR] [--quick]
 
 Each pair (A, B) is the default scenario in gait A at ``--speed`` with one
 command, ``{time_s: SWITCH, gait: B}`` (the CPG blends the networks,
@@ -39,6 +39,11 @@ a pair's outcome can turn on it; ``--switches`` runs every pair at each of
 several times (e.g. ``4 4.08 4.16 4.24 4.32``, spread over the flight
 gaits' whole cycle and half the walk's) and counts the successes per pair.
 
+``--compare BASELINE_DIR`` matches the runs with another output of this
+script (same pair and switch time) and lists those whose outcome
+flipped, with the exact two-sided sign test's p over them
+(``cpg_drake.studies.validate.SignTest``), in DIR/compare.json.
+
 Writes DIR/<A>_to_<B>/ (each run's outputs; DIR/<A>_to_<B>_at_<T>/ with
 ``--switches``), DIR/transitions.json and DIR/transitions.png (the
 matrix: green succeeded, orange no fall but not recovered in 2 s or a
@@ -62,7 +67,7 @@ from cpg_drake.simulation.fields import MergeInto
 from cpg_drake.simulation.metrics import (GaitChangeMetrics,
                                           GaitChangeStepLimit)
 from cpg_drake.simulation.scenarios import LoadScenario
-from cpg_drake.studies.validate import WilsonInterval
+from cpg_drake.studies.validate import SignTest, WilsonInterval
 
 LOG_PERIOD_S = 0.002
 
@@ -182,6 +187,31 @@ def RunPairs(jobs, args):
         yield (a, b, t), PairRow(a, b, t, args, logs, metrics)
 
 
+def ComparePairs(rows, baseline_rows) -> dict:
+    """The runs of ``rows`` whose outcome flipped against ``baseline_rows``
+    (another output's transitions.json), matched by (from, to, switch
+    time): counts, the flipped runs and the sign test's p
+    (``cpg_drake.studies.validate.SignTest``)."""
+    def Key(r):
+        return (r["from"], r["to"], round(float(r["switch_s"]), 6))
+    old = {Key(r): r for r in baseline_rows}
+    gained, lost, same, unmatched = [], [], 0, 0
+    for r in rows:
+        b = old.get(Key(r))
+        if b is None:
+            unmatched += 1
+        elif bool(r["success"]) == bool(b["success"]):
+            same += 1
+        else:
+            (gained if r["success"] else lost).append(
+                {"from": r["from"], "to": r["to"], "switch_s": r["switch_s"],
+                 "reason": r.get("failure_reason") if not r["success"]
+                 else b.get("failure_reason")})
+    return {"matched": same + len(gained) + len(lost), "unchanged": same,
+            "gained": gained, "lost": lost, "unmatched": unmatched,
+            "sign_test_p": SignTest(len(gained), len(lost))}
+
+
 def Cells(rows) -> dict:
     """(from, to) -> that pair's rows."""
     cells = {}
@@ -285,6 +315,12 @@ def main(argv=None) -> int:
     p.add_argument("--rejudge", action="store_true",
                    help="with --reuse, judge the kept runs again from their "
                         "logs.npz")
+    p.add_argument("--compare", type=Path, default=None,
+                   metavar="BASELINE_DIR",
+                   help="another output directory of this script: list the "
+                        "runs (same pair and switch time) whose outcome "
+                        "flipped, with the sign test's p, and write "
+                        "DIR/compare.json (default: none)")
     p.add_argument("--quick", action="store_true",
                    help="one pair (the first two gaits), switch at 0.5 s, "
                         "1 s")
@@ -308,6 +344,13 @@ def main(argv=None) -> int:
     if not all(0 < t < args.duration for t in args.switches) or \
             len(set(args.switches)) != len(args.switches):
         p.error("--switch/--switches: distinct times inside (0, --duration)")
+    baseline = None
+    if args.compare is not None:
+        path = args.compare / "transitions.json"
+        if not path.is_file():
+            p.error(f"--compare: no {path} (an output directory of this "
+                    f"script)")
+        baseline = json.loads(path.read_text())
     args.out.mkdir(parents=True, exist_ok=True)
     jobs = [(a, b, t) for a, b in pairs for t in args.switches]
     several = len(args.switches) > 1
@@ -353,6 +396,19 @@ def main(argv=None) -> int:
           f"{100 * hi:.0f}%; {pairs_ok}/{len(Cells(rows))} pairs every "
           f"time); wrote {args.out / 'transitions.json'} and "
           f"{args.out / 'transitions.png'}")
+    if baseline is not None:
+        compare = ComparePairs(rows, baseline)
+        compare["baseline"] = str(args.compare)
+        (args.out / "compare.json").write_text(json.dumps(compare, indent=1))
+        for kind in ("gained", "lost"):
+            for f in compare[kind]:
+                print(f"  {kind}: {f['from']} -> {f['to']} at "
+                      f"{f['switch_s']:g} s ({f['reason']})")
+        print(f"against {args.compare}: {compare['matched']} runs matched, "
+              f"{len(compare['gained'])} gained, {len(compare['lost'])} "
+              f"lost (sign test p = {compare['sign_test_p']:.3g}), "
+              f"{compare['unmatched']} not in the baseline; wrote "
+              f"{args.out / 'compare.json'}")
     return 0
 
 

@@ -207,6 +207,28 @@ def test_gait_transitions_counts_several_switch_times_per_pair(tmp_path):
         module.main(["--switches", "4", "4", "--out", str(tmp_path)])
 
 
+def test_gait_transitions_compares_runs_with_a_baseline(tmp_path):
+    module = _Load("gait_transitions")
+
+    def Row(a, b, t, ok):
+        return {"from": a, "to": b, "switch_s": t, "success": ok,
+                "failure_reason": None if ok else f"{a} {b} {t} failed"}
+    baseline = [Row("trot", "walk", 4.0, True), Row("trot", "walk", 4.08,
+                                                    False),
+                Row("walk", "trot", 4.0, True)]
+    rows = [Row("trot", "walk", 4.0, False), Row("trot", "walk", 4.08, True),
+            Row("walk", "trot", 4.0, True), Row("walk", "trot", 4.08, True)]
+    c = module.ComparePairs(rows, baseline)
+    assert (c["matched"], c["unchanged"], c["unmatched"]) == (3, 1, 1)
+    assert [(f["to"], f["switch_s"]) for f in c["gained"]] == [("walk", 4.08)]
+    assert c["gained"][0]["reason"] == "trot walk 4.08 failed"  # baseline's
+    assert [f["reason"] for f in c["lost"]] == ["trot walk 4.0 failed"]
+    assert c["sign_test_p"] == 1.0
+    with pytest.raises(SystemExit):
+        module.main(["--quick", "--compare", str(tmp_path / "none"),
+                     "--out", str(tmp_path / "out")])
+
+
 def test_calibrate_speeds_quick_measures_and_writes_a_calibration(tmp_path):
     from cpg_drake.robot.speed_calibration import LoadSpeedCalibrations
     module = _Load("calibrate_speeds")

@@ -22,8 +22,8 @@ from cpg_drake.studies.validate import (SPLITS, CompareReports,
                                         ParseSelection,
                                         ParseSuite, ReadOverrides, RunScore,
                                         RunValidate, ShippedSuiteNames,
-                                        SplitOverlap, SplitSetSeed,
-                                        WilsonInterval)
+                                        SignTest, SplitOverlap,
+                                        SplitSetSeed, WilsonInterval)
 
 _CALLS = []
 
@@ -111,6 +111,22 @@ def test_wilson_interval_known_values():
     assert WilsonInterval(0, 0) is None
     with pytest.raises(ValueError):
         WilsonInterval(11, 10)
+
+
+def test_sign_test_matches_the_binomial_tails():
+    # 10 gained, 1 lost: 2 (C(11,0) + C(11,1)) / 2^11 = 24 / 2048.
+    assert SignTest(10, 1) == pytest.approx(24 / 2048)
+    assert SignTest(1, 10) == SignTest(10, 1)
+    # An even split, or no flip at all, says nothing.
+    assert SignTest(3, 3) == 1.0 and SignTest(0, 0) == 1.0
+    assert SignTest(4, 0) == pytest.approx(2 / 16)
+    # Against a direct sum over the whole distribution.
+    n, g = 13, 3
+    pmf = [math.comb(n, k) / 2 ** n for k in range(n + 1)]
+    assert SignTest(g, n - g) == pytest.approx(
+        sum(q for q in pmf if q <= pmf[g] + 1e-15))
+    with pytest.raises(ValueError, match="gained and lost"):
+        SignTest(-1, 2)
 
 
 def test_run_score_is_success_plus_margins():
@@ -442,6 +458,8 @@ def test_compare_lists_the_flipped_runs(tmp_path):
     assert f"| tiny:speed | 20 | {20 - failed_before} | 0 | 0 | " \
            f"{failed_before} | 0 |" in md
     assert "failure → success (fell: tilted" in md
+    assert (f"p = {SignTest(failed_before, 0):.3g} for {failed_before} "
+            f"gained against 0 lost") in md
     # And back: the baseline against the tuned run.
     back = CompareReports(base_report, LoadReport(tuned))
     assert back["sets"]["tiny:speed"]["success_to_failure"] == failed_before

@@ -137,6 +137,25 @@ _Dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 # ----------------------------------------------------------------------------
 # Statistics.
 
+def SignTest(gained: int, lost: int) -> float:
+    """The two-sided exact sign test of paired runs: the chance, were a
+    change without effect (each flip a fair coin), of a split at least as
+    uneven as ``gained`` against ``lost`` (runs that flipped to success
+    and to failure; the runs that did not flip say nothing about it).
+
+    p = min(1, 2 Σ_{k ≤ min(g, l)} C(n, k) / 2ⁿ), n = g + l; 1 for n = 0.
+    10 gained against 1 lost gives 0.0117.
+    """
+    if gained < 0 or lost < 0:
+        raise ValueError(f"gained and lost must be >= 0, got {gained} and "
+                         f"{lost}")
+    n = gained + lost
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(gained, lost) + 1))
+    return min(1.0, 2.0 * tail / 2.0 ** n)
+
+
 def WilsonInterval(successes: int, n: int, z: float = Z95
                    ) -> typing.Optional[typing.Tuple[float, float]]:
     """The Wilson score interval of a success rate: ``successes`` of ``n``
@@ -1261,6 +1280,11 @@ def _FormatCompare(compare: dict) -> typing.List[str]:
         lines.append(f"| {name} | {c['matched']} | {c['both_succeeded']} | "
                      f"{c['both_failed']} | {c['success_to_failure']} | "
                      f"{c['failure_to_success']} | {c['unmatched']} |")
+    total = compare["total"]
+    lines += ["", f"Sign test over all the matched runs (two-sided, exact): "
+              f"p = {SignTest(total['failure_to_success'], total['success_to_failure']):.3g} "
+              f"for {total['failure_to_success']} gained against "
+              f"{total['success_to_failure']} lost."]
     lines.append("")
     flipped = [(name, f) for name, c in compare["sets"].items()
                for f in c["flipped"]]
