@@ -112,10 +112,9 @@ class RpyBalanceReflex(_ReflexModule):
         up_B = analysis.R_WB.T[:, 2]
         up = v @ up_B
         v = v - np.outer((1.0 - c.retract_gain) * np.maximum(up, 0.0), up_B)
-        if c.stance_legs_only:
-            v = v * ~analysis.in_swing[:, None]
-        elif c.swing_gain != 1.0:
-            v = v * np.where(analysis.in_swing, c.swing_gain, 1.0)[:, None]
+        swing_scale = 0.0 if c.stance_legs_only else c.swing_gain
+        if swing_scale != 1.0:
+            v = v * np.where(analysis.in_swing, swing_scale, 1.0)[:, None]
         return CapSpeed(v, c.max_foot_speed_mps)
 
 

@@ -1280,11 +1280,11 @@ def _FormatCompare(compare: dict) -> typing.List[str]:
         lines.append(f"| {name} | {c['matched']} | {c['both_succeeded']} | "
                      f"{c['both_failed']} | {c['success_to_failure']} | "
                      f"{c['failure_to_success']} | {c['unmatched']} |")
-    total = compare["total"]
+    gained = compare["total"]["failure_to_success"]
+    lost = compare["total"]["success_to_failure"]
     lines += ["", f"Sign test over all the matched runs (two-sided, exact): "
-              f"p = {SignTest(total['failure_to_success'], total['success_to_failure']):.3g} "
-              f"for {total['failure_to_success']} gained against "
-              f"{total['success_to_failure']} lost."]
+              f"p = {SignTest(gained, lost):.3g} for {gained} gained "
+              f"against {lost} lost."]
     lines.append("")
     flipped = [(name, f) for name, c in compare["sets"].items()
                for f in c["flipped"]]
